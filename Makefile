@@ -1,0 +1,52 @@
+# warptrace: `make render` and `make test` do all the set-up they need.
+#   make render      .venv (bpy 5.3, Python 3.13), then render blend_scenes/cornell_box.blend to out/
+#   make test        the test suite in .venv; the command-line test uses Debian's blender where installed
+#   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
+#   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes)
+#   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
+
+SHELL := /bin/bash
+PY313 ?= $(firstword $(wildcard $(shell pyenv root 2>/dev/null)/versions/3.13*/bin/python3) $(shell command -v python3.13))
+PY311 ?= $(firstword $(shell command -v python3.11) $(shell command -v python3))
+BLENDER ?= $(shell command -v blender)
+PYTEST_ARGS ?=
+
+.PHONY: render test test-bpy50 refs scenes clean
+
+.venv/ready: requirements.txt
+	@test -n "$(PY313)" || { echo "Python 3.13 is needed for bpy 5.3 (pyenv install 3.13)"; exit 1; }
+	rm -rf .venv && $(PY313) -m venv .venv
+	.venv/bin/pip install -q -r requirements.txt
+	touch $@
+
+.venv-bpy50/ready: requirements-bpy50.txt
+	rm -rf .venv-bpy50 && $(PY311) -m venv .venv-bpy50
+	.venv-bpy50/bin/pip install -q -r requirements-bpy50.txt
+	touch $@
+
+# numpy and Warp for Debian's blender, whose system Python has neither (only where blender is installed).
+.blender-py/ready: requirements-blender34.txt
+	rm -rf .blender-py
+	$(PY311) -m pip install -q --target .blender-py -r requirements-blender34.txt
+	touch $@
+
+BLENDER_PY := $(if $(BLENDER),.blender-py/ready)
+
+render: .venv/ready
+	.venv/bin/python benchmarks/render_blend.py blend_scenes/cornell_box.blend out/cornell_box
+
+test: .venv/ready $(BLENDER_PY)
+	.venv/bin/python -m pytest tests $(PYTEST_ARGS)
+
+test-bpy50: .venv-bpy50/ready $(BLENDER_PY)
+	.venv-bpy50/bin/python -m pytest tests $(PYTEST_ARGS)
+
+refs: .venv/ready
+	.venv/bin/python benchmarks/render_cycles_reference.py blend_scenes/cornell_box.blend \
+		blend_scenes/refs/cornell_box_cycles.exr --size 64 --samples 8192 --runs 4 --bounces 8
+
+scenes:
+	$(BLENDER) -b --factory-startup --python blend_scenes/build_cornell_box.py
+
+clean:
+	rm -rf out .pytest_cache

@@ -1,0 +1,40 @@
+"""Scene export: the evaluated depsgraph becomes the numpy :class:`Scene` (one module per kind of data)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...kernels.scene import Scene
+from ..errors import ErrorLog
+from .camera import export_camera, render_resolution
+from .meshes import export_meshes
+from .world import export_world
+
+
+def export_scene(depsgraph, log: ErrorLog) -> Scene:
+    """Everything the kernels need to render ``depsgraph``'s scene. Positions are relative to the camera
+    (float64 subtraction before the float32 cast), so scenes far from the world origin keep their precision.
+    Raises ExportError when the scene cannot render at all (no camera)."""
+    scene = depsgraph.scene_eval
+    camera = export_camera(scene, depsgraph, log)
+    origin = camera.to_world[:3, 3].copy()
+    camera.to_world[:3, 3] = 0.0
+    meshes = export_meshes(depsgraph, origin, log)
+    vertices, triangles, triangle_material, triangle_object = meshes.arrays()
+    materials = meshes.materials
+    width, height = render_resolution(scene.render)
+    return Scene(
+        width=width,
+        height=height,
+        camera=camera,
+        vertices=vertices,
+        triangles=triangles,
+        triangle_material=triangle_material,
+        material_albedo=np.array([m.albedo for m in materials], np.float32).reshape(-1, 3),
+        material_emission=np.array([m.emission for m in materials], np.float32).reshape(-1, 3),
+        world_radiance=export_world(scene.world, log),
+        origin=origin,
+        triangle_object=triangle_object,
+        object_names=meshes.object_names,
+        material_names=meshes.material_names,
+    )

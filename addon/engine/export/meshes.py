@@ -1,0 +1,135 @@
+"""Meshes: every visible object with geometry, modifiers applied, in world space, a material per triangle.
+
+Objects come from ``depsgraph.object_instances``, so collection, geometry-nodes and particle instances are
+included. Each distinct evaluated geometry is read once (``foreach_get`` into numpy, never a Python loop per
+vertex or triangle) and transformed per instance; the world transform is applied in float64 relative to the
+scene's ``origin`` and only then cast to float32.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import compat
+from ..errors import ErrorLog
+from .materials import MaterialParams, export_material
+
+GEOMETRY_TYPES = frozenset({"MESH", "CURVE", "SURFACE", "FONT", "META"})
+
+
+@dataclass
+class LocalMesh:
+    """One evaluated geometry in object space."""
+
+    vertices: np.ndarray  # (V, 3) float32
+    triangles: np.ndarray  # (T, 3) int32
+    slots: np.ndarray  # (T,) int32 material slot of each triangle
+
+
+@dataclass
+class MeshExport:
+    """All triangles of the scene, world space relative to ``origin``, ready for the numpy Scene."""
+
+    vertices: list = field(default_factory=list)
+    triangles: list = field(default_factory=list)
+    triangle_material: list = field(default_factory=list)
+    triangle_object: list = field(default_factory=list)
+    object_names: list[str] = field(default_factory=list)
+    materials: list[MaterialParams] = field(default_factory=list)
+    material_names: list[str] = field(default_factory=list)
+    _material_index: dict = field(default_factory=dict)
+    _vertex_count: int = 0
+
+    def material_index(self, material, log: ErrorLog) -> int:
+        key = material.name_full if material is not None else None
+        if key not in self._material_index:
+            self._material_index[key] = len(self.materials)
+            self.materials.append(export_material(material, log))
+            self.material_names.append(key or "(no material)")
+        return self._material_index[key]
+
+    def add(self, name: str, local: LocalMesh, matrix: np.ndarray, origin: np.ndarray, slot_materials: np.ndarray):
+        world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
+        self.vertices.append(world.astype(np.float32))
+        self.triangles.append(local.triangles + self._vertex_count)
+        self._vertex_count += len(local.vertices)
+        slots = np.clip(local.slots, 0, len(slot_materials) - 1)
+        self.triangle_material.append(slot_materials[slots])
+        self.triangle_object.append(np.full(len(local.triangles), len(self.object_names), np.int32))
+        self.object_names.append(name)
+
+    def arrays(self):
+        def cat(parts, shape, dtype):
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(shape, dtype)
+
+        return (cat(self.vertices, (0, 3), np.float32), cat(self.triangles, (0, 3), np.int32),
+                cat(self.triangle_material, (0,), np.int32), cat(self.triangle_object, (0,), np.int32))
+
+
+@contextmanager
+def evaluated_mesh(ob):
+    """The object's evaluated geometry as a temporary mesh, always released (``to_mesh_clear``)."""
+    mesh = ob.to_mesh()
+    try:
+        yield mesh
+    finally:
+        ob.to_mesh_clear()
+
+
+def read_local_mesh(ob) -> LocalMesh | None:
+    """Vertices, triangles and material slots of an evaluated object, by ``foreach_get``."""
+    with evaluated_mesh(ob) as me:
+        if me is None:
+            return None
+        tris = compat.mesh_loop_triangles(me)
+        n_v, n_t = len(me.vertices), len(tris)
+        if n_t == 0:
+            return None
+        verts = np.empty(n_v * 3, np.float32)
+        me.vertices.foreach_get("co", verts)
+        idx = np.empty(n_t * 3, np.int32)
+        tris.foreach_get("vertices", idx)
+        slots = np.empty(n_t, np.int32)
+        tris.foreach_get("material_index", slots)
+        return LocalMesh(verts.reshape(-1, 3), idx.reshape(-1, 3), slots)
+
+
+def slot_materials(ob, export: MeshExport, log: ErrorLog) -> np.ndarray:
+    """Global material index of each of the object's material slots (at least one: the default)."""
+    mats = [slot.material for slot in ob.material_slots] or [None]
+    return np.array([export.material_index(m, log) for m in mats], np.int32)
+
+
+def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> MeshExport:
+    export = MeshExport()
+    cache: dict = {}
+    skipped: dict[str, int] = {}
+    for inst in depsgraph.object_instances:
+        ob = inst.object
+        if ob.type not in GEOMETRY_TYPES:
+            if ob.type == "LIGHT":
+                skipped[ob.data.type.lower()] = skipped.get(ob.data.type.lower(), 0) + 1
+            continue
+        if not inst.show_self:
+            continue
+        key = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
+        if key not in cache:
+            try:
+                cache[key] = read_local_mesh(ob)
+            except RuntimeError as e:  # to_mesh refuses some objects; one bad object never aborts a render
+                log.warn(f"object '{ob.name}' could not be converted to a mesh ({e}); skipped")
+                cache[key] = None
+        local = cache[key]
+        if local is None:
+            continue
+        # The instance's matrix is a reference that Blender reuses: copy it now.
+        matrix = np.array(inst.matrix_world, np.float64)
+        name = ob.name if not inst.is_instance else f"{ob.name} (instance)"
+        export.add(name, local, matrix, origin, slot_materials(ob, export, log))
+    for kind, count in skipped.items():
+        log.warn(f"{count} {kind} light(s) skipped: Blender light objects are not supported yet, "
+                 "use emissive materials on meshes")
+    return export

@@ -1,0 +1,85 @@
+"""A final (F12 / command-line) render: export, upload, progressive passes into Blender's render result.
+
+The Render window refreshes about once a second, the progress bar and the stats line follow the samples,
+Esc (``test_break``) stops the render and keeps the partial image. Nothing in here raises into Blender: a
+problem becomes a message through ``RenderEngine.report``.
+"""
+
+from __future__ import annotations
+
+import traceback
+
+from ..kernels import Renderer, describe_device, render_progressive, resolve_device
+from . import compat
+from .errors import ErrorLog, ExportError
+from .export import export_scene
+
+UPDATE_INTERVAL = 1.0
+
+last_render: dict = {}
+"""Samples, seconds, device and stop reason of the last render in this Blender session (for scripts)."""
+
+
+def render(engine, depsgraph) -> None:
+    try:
+        _render(engine, depsgraph)
+    except Exception as e:  # never take Blender down: say what went wrong
+        traceback.print_exc()
+        engine.report({"ERROR"}, f"Warp Trace: render failed: {type(e).__name__}: {e}")
+
+
+def _render(engine, depsgraph) -> None:
+    settings = depsgraph.scene_eval.warptrace
+    log = ErrorLog()
+    engine.update_stats("", "Warp Trace | Exporting scene")
+    try:
+        scene = export_scene(depsgraph, log)
+    except ExportError as e:
+        log.report_to(engine)
+        engine.report({"ERROR"}, f"Warp Trace: {e}")
+        return
+    # The render result must have the size Blender expects for this render.
+    scene.width, scene.height = engine.resolution_x, engine.resolution_y
+
+    device, warning = resolve_device(settings.device)
+    if warning:
+        log.warn(warning)
+    device_name = describe_device(device)
+    engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
+    renderer = Renderer(scene, device=device, max_bounces=settings.max_bounces, seed=settings.seed)
+    try:
+        for message in renderer.warnings:
+            log.warn(message)
+        log.report_to(engine)
+        outcome = _render_passes(engine, renderer, settings, device_name)
+        last_render.clear()
+        last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
+                           stopped_by=outcome.stopped_by, triangles=renderer.scene.num_triangles)
+        bad = renderer.film.num_bad_samples()
+        if bad:
+            engine.report({"WARNING"}, f"Warp Trace: {bad} non-finite samples were discarded (counted as black)")
+        engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples in {outcome.seconds:.2f} s on "
+                                f"{device_name}" + (" (cancelled)" if outcome.stopped_by == "cancel" else ""))
+    finally:
+        renderer.close()
+
+
+def _render_passes(engine, renderer, settings, device_name):
+    width, height = renderer.scene.width, renderer.scene.height
+    result = engine.begin_result(0, 0, width, height)
+    combined = result.layers[0].passes["Combined"]
+    total = settings.samples
+
+    def on_update(progress):
+        compat.write_pass(combined, renderer.film.rgba())
+        engine.update_result(result)
+        engine.update_progress(progress.fraction)
+        engine.update_stats("", f"Warp Trace | Sample {progress.samples_done}/{total} | "
+                                f"{progress.elapsed:.1f} s | {device_name}")
+
+    try:
+        outcome = render_progressive(renderer, total, settings.time_limit, on_update=on_update,
+                                     should_stop=engine.test_break, update_interval=UPDATE_INTERVAL)
+    finally:
+        engine.end_result(result)
+    return outcome

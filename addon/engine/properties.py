@@ -1,0 +1,41 @@
+"""Render settings, ``scene.warptrace``: a PropertyGroup that attaches itself in ``register``."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty
+
+DEVICE_ITEMS = (
+    ("AUTO", "Automatic", "The first CUDA GPU if there is one, otherwise all CPU cores"),
+    ("CPU", "CPU", "All CPU cores"),
+    ("CUDA", "CUDA", "The first CUDA GPU (falls back to the CPU, with a warning, when there is none)"),
+)
+
+
+class WarptraceRenderSettings(bpy.types.PropertyGroup):
+    samples: IntProperty(
+        name="Samples", description="Samples per pixel to render", default=64, min=1, max=1 << 24,
+        soft_max=4096)
+    max_bounces: IntProperty(
+        name="Max Bounces",
+        description="Most diffuse reflections light may make on its way to the camera (1 is direct lighting "
+                    "only; Cycles' Max Bounces B corresponds to B + 1 here). Russian roulette ends most paths "
+                    "sooner without bias",
+        default=12, min=0, max=1024, soft_max=64)
+    time_limit: FloatProperty(
+        name="Time Limit", description="Stop after this many seconds, whatever the sample count (0: no limit)",
+        default=0.0, min=0.0, soft_max=3600.0, subtype="TIME_ABSOLUTE", unit="TIME_ABSOLUTE")
+    seed: IntProperty(name="Seed", description="Seed of the random numbers; a seed and device give the same "
+                      "image every time", default=0, min=0)
+    device: EnumProperty(name="Device", description="Where the path tracer runs", items=DEVICE_ITEMS,
+                         default="AUTO")
+
+
+def register():
+    bpy.utils.register_class(WarptraceRenderSettings)
+    bpy.types.Scene.warptrace = PointerProperty(type=WarptraceRenderSettings, name="Warp Trace")
+
+
+def unregister():
+    del bpy.types.Scene.warptrace
+    bpy.utils.unregister_class(WarptraceRenderSettings)

@@ -1,0 +1,78 @@
+"""Panels: our own in Render Properties, and Blender's usual output, camera, light, material and world panels
+made visible for this engine (they list the engines they serve in COMPAT_ENGINES)."""
+
+from __future__ import annotations
+
+import bpy
+
+from . import compat
+
+ENGINE_ID = "WARPTRACE"
+
+
+class WarptracePanel:
+    """A Render Properties panel that shows some of ``scene.warptrace``'s settings, Blender-style."""
+
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE_ID}
+    PROPS: tuple[str, ...] = ()
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        col = layout.column()
+        for prop in self.PROPS:
+            col.prop(context.scene.warptrace, prop)
+
+
+class RENDER_PT_warptrace_sampling(WarptracePanel, bpy.types.Panel):
+    bl_label = "Sampling"
+    PROPS = ("samples", "time_limit", "seed")
+
+
+class RENDER_PT_warptrace_light_paths(WarptracePanel, bpy.types.Panel):
+    bl_label = "Light Paths"
+    PROPS = ("max_bounces",)
+
+
+class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
+    bl_label = "Device"
+    PROPS = ("device",)
+
+
+PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_device)
+
+_made_compatible: list = []
+
+
+def blender_panels_for_engine() -> list:
+    """Blender's panels that serve BLENDER_RENDER, plus the material, light and world panels by name."""
+    panels = [p for p in bpy.types.Panel.__subclasses__()
+              if "BLENDER_RENDER" in getattr(p, "COMPAT_ENGINES", ()) and p.__name__ not in compat.EXCLUDED_PANELS]
+    for name in compat.extra_panel_names():
+        panel = getattr(bpy.types, name, None)
+        if panel is not None and hasattr(panel, "COMPAT_ENGINES") and panel not in panels:
+            panels.append(panel)
+    return panels
+
+
+def register():
+    for panel in PANELS:
+        bpy.utils.register_class(panel)
+    for panel in blender_panels_for_engine():
+        if ENGINE_ID not in panel.COMPAT_ENGINES:
+            panel.COMPAT_ENGINES.add(ENGINE_ID)
+            _made_compatible.append(panel)
+
+
+def unregister():
+    while _made_compatible:
+        _made_compatible.pop().COMPAT_ENGINES.discard(ENGINE_ID)
+    for panel in reversed(PANELS):
+        bpy.utils.unregister_class(panel)

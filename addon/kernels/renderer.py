@@ -1,0 +1,81 @@
+"""A renderer for one scene on one device: sanitize, upload, and add samples to the film on demand.
+
+On CUDA a pass is one launch over all pixels. On the CPU, Warp runs a launch on one thread but releases the
+GIL, so the image is cut into row slices that a thread pool launches concurrently (more slices than threads,
+so that a slow part of the image does not leave a core idle).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import warp as wp
+
+from .device import cpu_threads, init_warp
+from .film import Film
+from .integrator import trace_paths
+from .scene import Scene
+from .upload import upload_scene
+from .validate import sanitize_scene
+
+SLICES_PER_THREAD = 4
+
+
+class Renderer:
+    """Renders ``scene`` progressively: each :meth:`add_samples` call adds samples to every pixel."""
+
+    def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
+                 threads: int | None = None):
+        init_warp()
+        self.scene, self.warnings = sanitize_scene(scene)
+        self.device = device
+        self.max_bounces = max(0, int(max_bounces))
+        self.seed = int(seed)
+        self.gpu = wp.get_device(device).is_cuda
+        self.dscene = upload_scene(self.scene, device)
+        self.film = Film(self.scene.width, self.scene.height, device)
+        n_pixels = self.scene.width * self.scene.height
+        self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
+        n_slices = 1 if self.threads == 1 else min(n_pixels, self.threads * SLICES_PER_THREAD)
+        bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
+        self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        self._pool = ThreadPoolExecutor(self.threads) if len(self._slices) > 1 else None
+        # Compile (or load from the kernel cache) before any thread launches, so that none waits on another.
+        wp.load_module(trace_paths.module, device=device)
+
+    def _launch(self, pixel_offset: int, count: int, first_sample: int, num_samples: int) -> None:
+        d = self.dscene
+        wp.launch(
+            trace_paths,
+            dim=count,
+            inputs=[d.mesh.id, d.points, d.indices, d.triangle_material, d.albedo, d.emission, d.areas,
+                    d.light_triangles, d.light_cdf, d.light_pmf, d.num_lights, d.world, d.camera,
+                    d.width, d.height, pixel_offset, first_sample, num_samples, self.seed, self.max_bounces,
+                    self.film.sum, self.film.sum_sq, self.film.bad_samples],
+            device=self.device,
+        )
+
+    def add_samples(self, count: int) -> None:
+        """Take ``count`` more samples in every pixel (blocks until they are on the film)."""
+        if count <= 0:
+            return
+        first = self.film.samples
+        if self._pool is None:
+            for offset, n in self._slices:
+                self._launch(offset, n, first, count)
+        else:
+            list(self._pool.map(lambda s: self._launch(s[0], s[1], first, count), self._slices))
+        wp.synchronize_device(self.device)
+        self.film.samples += count
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

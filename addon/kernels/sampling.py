@@ -1,0 +1,89 @@
+"""Samplers and their pdfs, written as named twins (``sample_x`` / ``pdf_x``) side by side.
+
+The integrator's MIS weights call the very same ``pdf_x`` functions, and the χ² tests in ``tests/`` draw from
+``sample_x`` and integrate ``pdf_x``, so that sampling and pdf can never drift apart.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+INV_PI = wp.constant(0.31830988618379067)
+TWO_PI = wp.constant(6.283185307179586)
+
+
+@wp.func
+def sample_cosine_hemisphere(u1: float, u2: float) -> wp.vec3:
+    """Cosine-weighted direction about +Z by Malley's method: a uniform point on the unit disk lifted to the
+    hemisphere (Pharr, Jakob, Humphreys, PBRT 4th ed., 13.6.3). Polar disk mapping, radius sqrt(u1)."""
+    r = wp.sqrt(u1)
+    phi = TWO_PI * u2
+    x = r * wp.cos(phi)
+    y = r * wp.sin(phi)
+    return wp.vec3(x, y, wp.sqrt(wp.max(0.0, 1.0 - u1)))
+
+
+@wp.func
+def pdf_cosine_hemisphere(cos_theta: float) -> float:
+    """Solid-angle density of :func:`sample_cosine_hemisphere`: max(cos θ, 0) / π."""
+    return wp.max(cos_theta, 0.0) * INV_PI
+
+
+@wp.func
+def basis_to_world(n: wp.vec3, local: wp.vec3) -> wp.vec3:
+    """Rotate ``local`` (about +Z) into the frame of the unit vector ``n``.
+
+    Branchless orthonormal basis of Duff, Burgess, Christensen, Hery, Kensler, Liani, Villemin,
+    "Building an Orthonormal Basis, Revisited", JCGT 6(1), 2017."""
+    sign = wp.where(n[2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sign + n[2])
+    b = n[0] * n[1] * a
+    t = wp.vec3(1.0 + sign * n[0] * n[0] * a, sign * b, -sign * n[0])
+    s = wp.vec3(b, sign + n[1] * n[1] * a, -n[1])
+    return local[0] * t + local[1] * s + local[2] * n
+
+
+@wp.func
+def sample_triangle_uniform(u1: float, u2: float) -> wp.vec2:
+    """Uniform barycentrics (b0, b1) on a triangle; the point is b0 p0 + b1 p1 + (1 - b0 - b1) p2.
+    (Shirley and Chiu's square-to-triangle warp; PBRT 4th ed. 6.5.4 names the density.)"""
+    su = wp.sqrt(u1)
+    return wp.vec2(1.0 - su, u2 * su)
+
+
+@wp.func
+def pdf_triangle_uniform(area: float) -> float:
+    """Area density of :func:`sample_triangle_uniform`: 1 / area."""
+    return 1.0 / area
+
+
+@wp.func
+def sample_discrete_cdf(cdf: wp.array(dtype=float), count: int, u: float) -> int:
+    """Index i with probability cdf[i] - cdf[i-1], by binary search for the first cdf[i] > u.
+    ``cdf`` is inclusive and ends at exactly 1; zero-probability entries are never returned."""
+    lo = int(0)
+    hi = count - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if cdf[mid] > u:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@wp.func
+def power_heuristic(pdf_a: float, pdf_b: float) -> float:
+    """Veach's power heuristic (β = 2) weight of strategy a against b, written to avoid overflow."""
+    if pdf_a <= 0.0:
+        return 0.0
+    r = pdf_b / pdf_a
+    return 1.0 / (1.0 + r * r)
+
+
+@wp.func
+def pixel_rng(seed: int, pixel: int, sample: int) -> wp.uint32:
+    """Random state for one (seed, pixel, sample), independent of how samples are grouped into passes, so
+    a render is deterministic for a given seed and device. PCG hash (Jarzynski and Olano, JCGT 2020)."""
+    s = wp.rand_init(seed, pixel)
+    return wp.rand_init(wp.randi(s), sample)

@@ -1,0 +1,109 @@
+"""Make a :class:`Scene` safe to render, and say what was wrong with it.
+
+A path tracer fed a NaN vertex, a zero-area triangle or an albedo of 3 does not fail loudly: it leaks light,
+shows black speckles or fills the film with NaN. So bad input is repaired here, once, before upload, and each
+repair becomes one message that names the object or material at fault (the engine reports them through
+``RenderEngine.report``). Rendering never sees the bad data.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .scene import Scene
+
+
+def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Areas of the triangles, computed in float64 so that tiny triangles far from the origin are not lost."""
+    p = vertices.astype(np.float64)[triangles]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
+    picked = [names[i] if i < len(names) else f"{kind} #{i}" for i in np.unique(indices)[:5]]
+    more = len(np.unique(indices)) - len(picked)
+    return ", ".join(picked) + (f" and {more} more" if more > 0 else "")
+
+
+def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
+    """Return a copy of ``scene`` that renders without NaN, leaks or crashes, and the warnings explaining why.
+
+    - Triangles with a NaN or infinite vertex, or of zero area (repeated or collinear vertices), are dropped.
+    - A triangle material index out of range is an exporter bug, not user input: it raises ValueError.
+    - Albedo is clamped to [0, 1] (energy conservation), emission and world radiance to >= 0; NaNs become 0.
+    """
+    warnings: list[str] = []
+    v, tri = scene.vertices, scene.triangles
+    keep = np.ones(len(tri), bool)
+
+    if len(tri):
+        in_range = np.all((tri >= 0) & (tri < len(v)), axis=1)
+        if not in_range.all():
+            warnings.append(f"{np.count_nonzero(~in_range)} triangles index missing vertices and were dropped")
+        keep &= in_range
+        safe_tri = np.where(in_range[:, None], tri, 0)
+        finite_vertex = np.all(np.isfinite(v), axis=1)
+        finite_tri = np.all(finite_vertex[safe_tri], axis=1)
+        bad = keep & ~finite_tri
+        if bad.any():
+            warnings.append(
+                f"{np.count_nonzero(bad)} triangles with NaN or infinite vertices were dropped "
+                f"(objects: {_names(scene.object_names, scene.triangle_object[bad], 'object')})")
+        keep &= finite_tri
+        with np.errstate(invalid="ignore", over="ignore"):
+            v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
+            area = triangle_areas(v_safe, safe_tri)
+            # The kernels compute normals in float32: a triangle whose float32 cross product vanishes or
+            # overflows has no usable normal there, even if float64 finds an area.
+            p = v_safe[safe_tri]
+            cross32 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+        # Repeated vertices, collinear ones, or too small for float32: no normal, so dropped rather than
+        # shaded with garbage.
+        degenerate = keep & ~((area > 0.0) & (area.astype(np.float32) > 0) & (cross32 > 0) & np.isfinite(cross32))
+        if degenerate.any():
+            warnings.append(
+                f"{np.count_nonzero(degenerate)} degenerate (zero-area) triangles were dropped "
+                f"(objects: {_names(scene.object_names, scene.triangle_object[degenerate], 'object')})")
+        keep &= ~degenerate
+
+    n_mat = len(scene.material_albedo)
+    mat = scene.triangle_material
+    if len(tri) and (n_mat == 0 or np.any((mat < 0) | (mat >= n_mat))):
+        raise ValueError("triangle_material indexes a material that does not exist")
+
+    albedo = np.nan_to_num(scene.material_albedo, nan=0.0, posinf=1.0, neginf=0.0)
+    clamped = np.any((albedo < 0) | (albedo > 1), axis=1) | np.any(~np.isfinite(scene.material_albedo), axis=1)
+    if clamped.any():
+        warnings.append(
+            "albedo outside [0, 1] was clamped (materials: "
+            f"{_names(scene.material_names, np.flatnonzero(clamped), 'material')})")
+    albedo = np.clip(albedo, 0.0, 1.0)
+
+    emission = np.nan_to_num(scene.material_emission, nan=0.0, posinf=0.0, neginf=0.0)
+    bad_emission = np.any(emission < 0, axis=1) | np.any(~np.isfinite(scene.material_emission), axis=1)
+    if bad_emission.any():
+        warnings.append(
+            "negative, NaN or infinite emission was set to 0 (materials: "
+            f"{_names(scene.material_names, np.flatnonzero(bad_emission), 'material')})")
+    emission = np.maximum(emission, 0.0)
+
+    world = scene.world_radiance
+    if not np.all(np.isfinite(world)) or np.any(world < 0):
+        warnings.append("the world colour was negative, NaN or infinite and was set to black")
+        world = np.maximum(np.nan_to_num(world, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
+
+    if scene.width < 1 or scene.height < 1:
+        raise ValueError(f"image size {scene.width} x {scene.height} has no pixels")
+
+    cleaned = dataclasses.replace(
+        scene,
+        triangles=tri[keep],
+        triangle_material=mat[keep],
+        triangle_object=scene.triangle_object[keep],
+        material_albedo=albedo.astype(np.float32),
+        material_emission=emission.astype(np.float32),
+        world_radiance=world.astype(np.float32),
+    )
+    return cleaned, warnings

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# What one call of the device tool runs on the GPU machine (after warp-lang is installed into /tmp/site, see
+# ../shared/tools/device-warp.sh): the kernel tests on cpu and cuda:0, then the Cornell box benchmark.
+# Needs .gpu/cornell_box.npz (benchmarks/render_blend.py ... --npz) and, if the machine lacks pytest,
+# .gpu/wheels/ with its wheels. Results go to $OUT.
+set -uo pipefail
+export PYTHONPATH=/tmp/site PYTHONUNBUFFERED=1
+OUT=${OUT:-/tmp/out}
+mkdir -p "$OUT"
+python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
+nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
+python3 -m pytest -q -p no:cacheprovider tests 2>&1 | tee "$OUT/pytest.log" | tail -n 15
+for spec in "128 256" "1024 1024"; do
+  set -- $spec
+  python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples "$1" --size "$2" \
+    --json "$OUT/bench.jsonl"
+done
+python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cpu --samples 32 --size 256 --json "$OUT/bench.jsonl"

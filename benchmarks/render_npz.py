@@ -1,0 +1,82 @@
+"""Render an exported numpy scene (``.npz``) with the kernels alone, no Blender: time it and report speed.
+
+Export one here with ``benchmarks/render_blend.py SCENE.blend OUT --npz scene.npz``; this script then runs
+wherever Warp does (the GPU machine of the device tool included):
+
+    python benchmarks/render_npz.py scene.npz --device cuda:0 --samples 1024 --size 1024 --bounces 8
+
+It prints one line per device: upload and BVH seconds, the first pass (kernel load or compile), and the
+seconds and samples per second (pixels x samples / s) of the timed render, after a warm-up pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from addon.kernels import Renderer, Scene, describe_device, render_progressive  # noqa: E402
+from addon.kernels.device import cuda_devices, init_warp  # noqa: E402
+
+
+def resized(scene: Scene, size: int | None) -> Scene:
+    """The scene rendered ``size`` pixels wide, same view (height keeps the aspect ratio)."""
+    if not size:
+        return scene
+    return dataclasses.replace(scene, width=size, height=max(1, round(size * scene.height / scene.width)))
+
+
+def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0) -> dict:
+    t0 = time.perf_counter()
+    renderer = Renderer(scene, device=device, max_bounces=bounces, seed=seed)
+    t_setup = time.perf_counter() - t0
+    with renderer:
+        t0 = time.perf_counter()
+        renderer.add_samples(1)  # warm-up: first launch
+        t_first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        outcome = render_progressive(renderer, samples + 1)
+        seconds = time.perf_counter() - t0
+        done = outcome.samples_done - 1
+        image = renderer.film.mean()
+    pixels = scene.width * scene.height
+    return {
+        "device": device, "device_name": describe_device(device), "width": scene.width, "height": scene.height,
+        "triangles": int(scene.num_triangles), "bounces": bounces, "samples": done,
+        "setup_s": round(t_setup, 4), "first_pass_s": round(t_first, 4), "render_s": round(seconds, 4),
+        "msamples_per_s": round(pixels * done / seconds / 1e6, 3), "image_mean": image.mean(axis=(0, 1)).tolist(),
+        "finite": bool(np.all(np.isfinite(image))),
+    }
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("npz")
+    ap.add_argument("--device", action="append", help="Warp device(s); default: cpu and every CUDA device")
+    ap.add_argument("--samples", type=int, default=256)
+    ap.add_argument("--size", type=int, help="image width (default: the scene's)")
+    ap.add_argument("--bounces", type=int, default=8)
+    ap.add_argument("--json", help="append the results to this JSON-lines file")
+    args = ap.parse_args(argv)
+    init_warp()
+    scene = resized(Scene.load_npz(args.npz), args.size)
+    for device in args.device or ["cpu"] + cuda_devices():
+        r = bench(scene, device, args.samples, args.bounces)
+        print(f"{os.path.basename(args.npz)} on {r['device_name']}: {r['width']}x{r['height']}, "
+              f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "
+              f"first pass {r['first_pass_s']:.3f} s, render {r['render_s']:.3f} s = {r['msamples_per_s']:.2f} "
+              f"M samples/s; mean {np.round(r['image_mean'], 4).tolist()}", flush=True)
+        if args.json:
+            with open(args.json, "a") as f:
+                f.write(json.dumps(r) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,69 @@
+"""Register, unregister, register again: Blender is left clean and the engine works again."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("bpy")  # and OpenEXR, which comes with it in the environments that have bpy
+
+import numpy as np
+
+from tests.blender_helpers import render_to_exr
+
+ENGINE = "WARPTRACE"
+
+
+def engine_registered(bpy) -> bool:
+    from addon.engine.render_engine import WarptraceRenderEngine
+
+    return WarptraceRenderEngine.is_registered
+
+
+def engine_selectable(bpy) -> bool:
+    """Whether Render Properties > Render Engine accepts the id (it refuses unknown engines)."""
+    render = bpy.context.scene.render
+    try:
+        render.engine = ENGINE
+    except TypeError:
+        return False
+    return render.engine == ENGINE
+
+
+def panels_listing_engine(bpy):
+    """Blender's panels (not ours) that list the engine in their COMPAT_ENGINES."""
+    from addon.engine.ui import PANELS
+
+    return [p.__name__ for p in bpy.types.Panel.__subclasses__()
+            if ENGINE in getattr(p, "COMPAT_ENGINES", ()) and p not in PANELS]
+
+
+def test_register_unregister_register(bpy_addon, tmp_path):
+    bpy = bpy_addon
+    import addon
+
+    assert engine_registered(bpy) and engine_selectable(bpy)
+    assert "DATA_PT_lens" in panels_listing_engine(bpy), "Blender's camera panel is not shown for the engine"
+    shown = panels_listing_engine(bpy)
+    for panel in ("EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface", "DATA_PT_light", "RENDER_PT_format",
+                  "RENDER_PT_output"):
+        assert panel in shown, f"Blender's {panel} is not shown for the engine"
+    assert bpy.types.RENDER_PT_warptrace_sampling.is_registered
+
+    addon.unregister()
+    assert not engine_registered(bpy) and not engine_selectable(bpy)
+    assert not hasattr(bpy.types.Scene, "warptrace")
+    assert panels_listing_engine(bpy) == [], "unregister left the engine in panels' COMPAT_ENGINES"
+    assert not hasattr(bpy.types, "RENDER_PT_warptrace_sampling")
+    assert not hasattr(bpy.types, "WarptraceRenderSettings")
+
+    addon.register()
+    assert engine_registered(bpy) and engine_selectable(bpy)
+    from blend_scenes import builders
+
+    scene = builders.empty_scene(4, 4)
+    builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
+    builders.set_world_colour(scene.world, (0.5, 0.5, 0.5), 1.0)
+    assert scene.warptrace.samples == 64, "the settings' defaults are back"
+    scene.warptrace.samples = 2
+    image = render_to_exr(bpy, str(tmp_path / "again.exr"))
+    assert np.allclose(image[..., :3], 0.5)

@@ -1,0 +1,104 @@
+"""F12 in the bpy module: the Cornell box against Cycles, the furnace through the exporter, stopping early,
+and messages for odd scenes."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("bpy")  # and OpenEXR, which comes with it in the environments that have bpy
+
+import os
+
+import numpy as np
+
+from benchmarks.exr import read_exr
+from tests.blender_helpers import open_blend, render_to_exr
+from tests.conftest import CORNELL_BLEND, CORNELL_REF
+from tests.stats import assert_agrees
+
+pytestmark = pytest.mark.usefixtures("bpy_addon")
+
+
+def cycles_reference() -> np.ndarray:
+    ch = read_exr(CORNELL_REF)
+    return np.stack([ch[c] for c in "RGB"], axis=-1)
+
+
+def test_cornell_box_matches_cycles(bpy_addon, tmp_path):
+    bpy = bpy_addon
+    ref = cycles_reference()
+    # The reference is 64 px wide: render the 256 px scene at 25%.
+    scene = open_blend(bpy, CORNELL_BLEND, percentage=25, samples=128, seed=7)
+    assert scene.warptrace.max_bounces == 8, "the reference was rendered for 8 bounces"
+    image = render_to_exr(bpy, str(tmp_path / "cornell.exr"))
+    assert image.shape[:2] == ref.shape[:2]
+    assert np.all(np.isfinite(image)), "NaN or Inf in the image"
+    assert np.all(image[..., 3] == 1.0), "alpha must be 1"
+    assert_agrees(image[..., :3], ref, grid=4, what="Cornell box vs Cycles")
+
+
+def test_furnace_through_blender(bpy_addon, tmp_path):
+    """The exporter's path: a closed UV sphere with a Principled material (albedo 0.5, emission 1)."""
+    bpy = bpy_addon
+    from blend_scenes import builders
+
+    scene = builders.empty_scene(16, 16)
+    mat = builders.material("Furnace", "principled", (0.5, 0.5, 0.5), strength=1.0, emission=(1.0, 1.0, 1.0))
+    builders.uv_sphere_object("Sphere", 2.0, mat, inward=True)
+    builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
+    scene.warptrace.samples = 64
+    scene.warptrace.max_bounces = 64
+    image = render_to_exr(bpy, str(tmp_path / "furnace.exr"))
+    # Le / (1 - ρ) = 2; the 1% of the foundation issue is far above the noise of 16² x 64 samples.
+    assert abs(image[..., :3].mean() / 2.0 - 1.0) < 0.01, image[..., :3].mean()
+    scene.warptrace.max_bounces = 2
+    image = render_to_exr(bpy, str(tmp_path / "furnace2.exr"))
+    assert abs(image[..., :3].mean() / 1.75 - 1.0) < 0.01, image[..., :3].mean()
+
+
+def test_time_limit_keeps_a_partial_image(bpy_addon, tmp_path):
+    bpy = bpy_addon
+    scene = open_blend(bpy, CORNELL_BLEND, percentage=25, samples=1 << 20)
+    scene.warptrace.time_limit = 1.0
+    image = render_to_exr(bpy, str(tmp_path / "partial.exr"))
+    assert np.all(np.isfinite(image)) and image[..., :3].mean() > 0.05
+
+
+def test_odd_scene_reports_and_renders(bpy_addon, tmp_path, capfd):
+    """A light object, an unsupported shader and a textured socket: warnings, never a crash."""
+    bpy = bpy_addon
+    from blend_scenes import builders
+
+    scene = builders.empty_scene(8, 8)
+    builders.camera((0.0, -3.0, 0.0), (90.0, 0.0, 0.0))
+    mat = builders.material("Glassy", "diffuse", (0.5, 0.5, 0.5))
+    tree = mat.node_tree
+    glass = tree.nodes.new("ShaderNodeBsdfGlass")
+    tree.links.new(glass.outputs[0], tree.nodes["Material Output"].inputs["Surface"])
+    builders.uv_sphere_object("Ball", 1.0, mat)
+    tex_mat = builders.material("Textured", "diffuse", (0.2, 0.3, 0.4))
+    noise = tex_mat.node_tree.nodes.new("ShaderNodeTexNoise")
+    tex_mat.node_tree.links.new(noise.outputs["Color"], tex_mat.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    builders.mesh_object("Floor", [(-5, -5, -1), (5, -5, -1), (5, 5, -1), (-5, 5, -1)], [(0, 1, 2, 3)], tex_mat)
+    light = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+    scene.collection.objects.link(light)
+    builders.set_world_colour(scene.world, (1.0, 1.0, 1.0), 1.0)
+    image = render_to_exr(bpy, str(tmp_path / "odd.exr"))
+    out = capfd.readouterr()
+    text = out.out + out.err
+    assert np.all(np.isfinite(image))
+    assert "Glassy" in text and "not supported" in text, text
+    assert "Textured" in text and "Noise Texture" in text, text
+    assert "point light" in text, text
+
+
+def test_empty_scene_renders_the_world(bpy_addon, tmp_path):
+    bpy = bpy_addon
+    from blend_scenes import builders
+
+    scene = builders.empty_scene(4, 4)
+    builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
+    builders.set_world_colour(scene.world, (0.2, 0.4, 0.6), 2.0)
+    image = render_to_exr(bpy, str(tmp_path / "empty.exr"))
+    assert np.allclose(image[..., :3], [0.4, 0.8, 1.2], rtol=1e-6)
+    assert os.path.getsize(tmp_path / "empty.exr") > 0

@@ -1,0 +1,115 @@
+"""The command line with a real Blender binary (Debian's 3.4.1):
+``blender -b scene.blend --addons warptrace -E WARPTRACE -o OUT -f 1``.
+
+Blender's own Python has no numpy or Warp; they come from a folder on PYTHONPATH (``make .blender-py``
+installs them there, or set WARPTRACE_BLENDER_PYTHONPATH). Skipped, with the reason, where there is no
+``blender``; CI installs it and sets WARPTRACE_REQUIRE_CLI=1, so there a missing piece fails instead.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+
+pytest.importorskip("OpenEXR")
+
+from benchmarks.exr import read_exr  # noqa: E402
+from tests.conftest import CORNELL_BLEND, CORNELL_REF, ROOT
+from tests.stats import assert_agrees
+
+SETUP = ("import bpy; s = bpy.context.scene; s.render.resolution_percentage = 25; s.warptrace.samples = 128; "
+         "s.warptrace.seed = 11; s.render.image_settings.file_format = 'OPEN_EXR'; "
+         "s.render.image_settings.color_depth = '32'")
+
+
+def _missing(reason: str):
+    if os.environ.get("WARPTRACE_REQUIRE_CLI") == "1":
+        pytest.fail(reason)
+    print(f"\nskipped: {reason}")
+    pytest.skip(reason)
+
+
+def blender_command(tmp_path, setup: str) -> tuple[list[str], dict]:
+    """The README's command line for the Cornell box, with ``setup`` run first, and its environment."""
+    blender = os.environ.get("BLENDER") or shutil.which("blender")
+    if not blender:
+        _missing("no 'blender' binary on PATH (apt-get install blender, or set BLENDER)")
+    pythonpath = os.environ.get("WARPTRACE_BLENDER_PYTHONPATH", os.path.join(ROOT, ".blender-py"))
+    if not os.path.isdir(os.path.join(pythonpath, "warp")):
+        _missing(f"no numpy and warp-lang for Blender's Python in {pythonpath} (run 'make .blender-py')")
+    scripts = tmp_path / "scripts"
+    (scripts / "addons").mkdir(parents=True)
+    os.symlink(os.path.join(ROOT, "addon"), scripts / "addons" / "warptrace")
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(scripts), PYTHONPATH=pythonpath, PYTHONUNBUFFERED="1")
+    cmd = [blender, "-b", CORNELL_BLEND, "--addons", "warptrace", "--python-expr", setup,
+           "-E", "WARPTRACE", "-o", str(tmp_path / "out_"), "-f", "1"]
+    return cmd, env
+
+
+def read_rgba(path) -> np.ndarray:
+    ch = read_exr(path)
+    return np.stack([ch[c] for c in "RGBA"], axis=-1)
+
+
+def cycles_reference() -> np.ndarray:
+    ch = read_exr(CORNELL_REF)
+    return np.stack([ch[c] for c in "RGB"], axis=-1)
+
+
+def test_blender_command_line_renders_the_cornell_box(tmp_path):
+    cmd, env = blender_command(tmp_path, SETUP)
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log
+    assert "engine not found" not in log.lower(), log
+    assert "Traceback" not in log, log
+    written = tmp_path / "out_0001.exr"
+    assert written.exists(), log
+    assert "Warp Trace: 128 samples" in log, log
+    image = read_rgba(written)
+    assert np.all(np.isfinite(image)) and np.all(image[..., 3] == 1.0)
+    assert_agrees(image[..., :3], cycles_reference(), grid=4, what="Blender 3.4 command line vs Cycles")
+
+
+# F12's operator in a real Blender: on a break it writes no file, so the script saves what the Render Result
+# then holds, i.e. the partial image the engine handed back.
+CANCEL_SETUP = SETUP.replace("s.warptrace.samples = 128", "s.warptrace.samples = 1 << 20") + (
+    "; s.render.engine = 'WARPTRACE'; bpy.ops.render.render(); "
+    "bpy.data.images['Render Result'].save_render(filepath=PARTIAL)")
+
+
+def test_break_during_a_command_line_render_keeps_the_partial_image(tmp_path):
+    """Blender's break flag (what Esc sets in the UI; SIGINT sets it in background mode) stops the render
+    part-way: the engine stops at its next pass and returns the partial image, with no error."""
+    partial = tmp_path / "partial.exr"
+    cmd, env = blender_command(tmp_path, f"PARTIAL = {str(partial)!r}; " + CANCEL_SETUP)
+    cmd = cmd[:cmd.index("-E")]  # the script renders; no -f
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            # Blender prints the engine's stats line; break once a few passes have reached the film.
+            m = re.search(r"Sample (\d+)/", line)
+            if m and int(m.group(1)) >= 8:
+                proc.send_signal(signal.SIGINT)
+                break
+        lines += proc.communicate(timeout=120)[0].splitlines(keepends=True)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = "".join(lines)
+    assert "Traceback" not in log and "render failed" not in log, log
+    assert "(cancelled)" in log, log
+    assert partial.exists(), log
+    image = read_rgba(partial)
+    assert np.all(np.isfinite(image)) and np.all(image[..., 3] == 1.0)
+    done = int(re.search(r"Warp Trace: (\d+) samples", log).group(1))
+    assert 8 <= done < 1 << 20, log
+    assert_agrees(image[..., :3], cycles_reference(), grid=4, what="partial image vs Cycles")

@@ -1,0 +1,109 @@
+"""The renderer without Blender: determinism, progressive stop, odd scenes, exact answers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from addon.kernels import Renderer, Scene, render_progressive
+from tests.analytic_scenes import furnace, look_at_camera, uv_sphere
+from tests.stats import z_against_exact, z_critical
+
+
+def test_same_seed_same_image_whatever_the_passes(device):
+    scene = furnace(0.7, 1.0, size=8)
+    with Renderer(scene, device=device, max_bounces=8, seed=3) as a:
+        a.add_samples(12)
+        one_pass = a.film.sum.numpy().copy()
+    with Renderer(scene, device=device, max_bounces=8, seed=3) as b:
+        for n in (1, 4, 7):
+            b.add_samples(n)
+        assert np.array_equal(b.film.sum.numpy(), one_pass), "pass grouping changed the image"
+    with Renderer(scene, device=device, max_bounces=8, seed=4) as c:
+        c.add_samples(12)
+        assert not np.array_equal(c.film.sum.numpy(), one_pass), "the seed has no effect"
+
+
+def test_stop_keeps_the_partial_image(device):
+    calls = []
+
+    def stop_after_two_checks():
+        calls.append(1)
+        return len(calls) > 2
+
+    updates = []
+    with Renderer(furnace(0.5, 1.0, size=8), device=device, max_bounces=16) as r:
+        outcome = render_progressive(r, samples=10**6, should_stop=stop_after_two_checks,
+                                     on_update=updates.append)
+        image = r.film.rgba()
+    assert outcome.stopped_by == "cancel"
+    assert 0 < outcome.samples_done < 10**6
+    assert updates and updates[-1].samples_done == outcome.samples_done, "the final image was not delivered"
+    assert np.all(np.isfinite(image)) and np.all(image[..., 3] == 1.0)
+    assert abs(image[..., :3].mean() - 2.0) < 0.1
+
+
+def test_time_limit_stops_the_render(device):
+    with Renderer(furnace(0.5, 1.0, size=8), device=device, max_bounces=16) as r:
+        outcome = render_progressive(r, samples=10**9, time_limit=0.5)
+    assert outcome.stopped_by == "time_limit"
+    assert outcome.seconds < 0.5 + 1.0  # at most one pass (about 0.25 s) past the limit, plus slack for CI
+
+
+def test_empty_scene_shows_the_world_exactly(device):
+    scene = Scene(width=5, height=3, camera=look_at_camera((0, 0, 0), (0, 1, 0)), vertices=np.zeros((0, 3)),
+                  triangles=np.zeros((0, 3)), triangle_material=np.zeros(0), material_albedo=np.zeros((0, 3)),
+                  material_emission=np.zeros((0, 3)), world_radiance=[0.25, 0.5, 1.0])
+    with Renderer(scene, device=device) as r:
+        render_progressive(r, samples=4)
+        assert np.array_equal(r.film.mean(), np.broadcast_to([0.25, 0.5, 1.0], (3, 5, 3)))
+
+
+def test_convex_object_under_uniform_world_is_rho_times_world(device):
+    # One bounce off a convex object sees only the world: L = ρ Lw on every visible point, exactly.
+    v, t = uv_sphere(1.0, 16, 32)
+    rho, lw = 0.6, 2.0
+    scene = Scene(width=16, height=16, camera=look_at_camera((0, -3, 0), (0, 0, 0), fov_deg=25), vertices=v,
+                  triangles=t, triangle_material=np.zeros(len(t)), material_albedo=[[rho] * 3],
+                  material_emission=[[0, 0, 0]], world_radiance=[lw] * 3)
+    with Renderer(scene, device=device, max_bounces=4) as r:
+        render_progressive(r, samples=16)
+        centre = r.film.mean()[6:10, 6:10]
+    assert np.allclose(centre, rho * lw, rtol=1e-5), centre.mean()
+
+
+def test_bad_geometry_is_dropped_with_a_warning_and_no_nan(device):
+    scene = furnace(0.5, 1.0, size=8)
+    v = scene.vertices.copy()
+    t = scene.triangles
+    extra_v = np.array([[np.nan, 0, 0], [0, 0, 0], [0, 0, 0], [1, 1, 1]], np.float32)
+    base = len(v)
+    extra_t = np.array([[base, base + 1, base + 2], [base + 1, base + 2, base + 3], [base + 1, base + 1, base + 3]])
+    scene = Scene(width=8, height=8, camera=scene.camera, vertices=np.vstack([v, extra_v]),
+                  triangles=np.vstack([t, extra_t]),
+                  triangle_material=np.zeros(len(t) + 3), material_albedo=[[1.5, 0.5, -0.1]],
+                  material_emission=[[1, 1, 1]],
+                  triangle_object=np.r_[np.zeros(len(t)), np.ones(3)], object_names=["Sphere", "Broken"],
+                  material_names=["Hot"])
+    with Renderer(scene, device=device, max_bounces=4) as r:
+        render_progressive(r, samples=4)
+        assert np.all(np.isfinite(r.film.mean()))
+        assert r.scene.num_triangles == len(t)
+        text = " ".join(r.warnings)
+    assert "NaN" in text and "Broken" in text, r.warnings
+    assert "degenerate" in text, r.warnings
+    assert "clamped" in text and "Hot" in text, r.warnings
+
+
+def test_full_frame_emitter_is_exact(device):
+    # An emissive quad filling the frame: every pixel is exactly Le, with zero variance.
+    le = [3.0, 2.0, 0.5]
+    v = np.array([[-10, 5, -10], [10, 5, -10], [10, 5, 10], [-10, 5, 10]], np.float32)
+    scene = Scene(width=6, height=4, camera=look_at_camera((0, 0, 0), (0, 1, 0), fov_deg=60, aspect=1.5),
+                  vertices=v, triangles=[[0, 1, 2], [0, 2, 3]], triangle_material=[0, 0],
+                  material_albedo=[[0.5] * 3], material_emission=[le])
+    with Renderer(scene, device=device, max_bounces=0) as r:
+        render_progressive(r, samples=8)
+        mean, var = r.film.mean(), r.film.variance_of_mean()
+    z = z_against_exact(mean, var, le)
+    assert np.all(np.abs(z) < z_critical(3)), z
+    assert np.allclose(var, 0.0, atol=1e-12)
