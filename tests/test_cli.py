@@ -1,7 +1,7 @@
 """The command line with a real Blender binary (Debian's 3.4.1):
 ``blender -b scene.blend --addons warptrace -E WARPTRACE -o OUT -f 1``.
 
-Blender's own Python has no numpy or Warp; they come from a folder on PYTHONPATH (``make .blender-py``
+Blender's own Python has no numpy or Warp; they come from a folder on PYTHONPATH (``make .blender-py/ready``
 installs them there, or set WARPTRACE_BLENDER_PYTHONPATH). Skipped, with the reason, where there is no
 ``blender``; CI installs it and sets WARPTRACE_REQUIRE_CLI=1, so there a missing piece fails instead.
 """
@@ -42,7 +42,7 @@ def blender_command(tmp_path, setup: str) -> tuple[list[str], dict]:
         _missing("no 'blender' binary on PATH (apt-get install blender, or set BLENDER)")
     pythonpath = os.environ.get("WARPTRACE_BLENDER_PYTHONPATH", os.path.join(ROOT, ".blender-py"))
     if not os.path.isdir(os.path.join(pythonpath, "warp")):
-        _missing(f"no numpy and warp-lang for Blender's Python in {pythonpath} (run 'make .blender-py')")
+        _missing(f"no numpy and warp-lang for Blender's Python in {pythonpath} (run 'make .blender-py/ready')")
     scripts = tmp_path / "scripts"
     (scripts / "addons").mkdir(parents=True)
     os.symlink(os.path.join(ROOT, "addon"), scripts / "addons" / "warptrace")

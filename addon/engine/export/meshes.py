@@ -82,19 +82,8 @@ def evaluated_mesh(ob):
 def read_local_mesh(ob) -> LocalMesh | None:
     """Vertices, triangles and material slots of an evaluated object, by ``foreach_get``."""
     with evaluated_mesh(ob) as me:
-        if me is None:
-            return None
-        tris = compat.mesh_loop_triangles(me)
-        n_v, n_t = len(me.vertices), len(tris)
-        if n_t == 0:
-            return None
-        verts = np.empty(n_v * 3, np.float32)
-        me.vertices.foreach_get("co", verts)
-        idx = np.empty(n_t * 3, np.int32)
-        tris.foreach_get("vertices", idx)
-        slots = np.empty(n_t, np.int32)
-        tris.foreach_get("material_index", slots)
-        return LocalMesh(verts.reshape(-1, 3), idx.reshape(-1, 3), slots)
+        arrays = compat.mesh_arrays(me) if me is not None else None
+    return LocalMesh(*arrays) if arrays is not None else None
 
 
 def slot_materials(ob, export: MeshExport, log: ErrorLog) -> np.ndarray:
