@@ -6,10 +6,15 @@
     image = renderer.film.rgba()
 """
 
-from .device import describe_device, resolve_device
-from .progressive import Outcome, Progress, render_progressive
-from .renderer import Renderer
-from .scene import DEFAULT_ALBEDO, Camera, Scene
+import warp as _wp
+
+# Before anything initializes Warp (some declarations do): Blender's console is no place for its banner.
+_wp.config.log_level = _wp.LOG_WARNING
+
+from .device import describe_device, resolve_device  # noqa: E402
+from .progressive import Outcome, Progress, render_progressive  # noqa: E402
+from .renderer import Renderer  # noqa: E402
+from .scene import DEFAULT_ALBEDO, Camera, Scene  # noqa: E402
 
 __all__ = [
     "DEFAULT_ALBEDO", "Camera", "Outcome", "Progress", "Renderer", "Scene", "describe_device",

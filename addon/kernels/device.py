@@ -13,7 +13,7 @@ def init_warp() -> None:
     """Initialize Warp once, quietly (Blender's console is no place for Warp's banner)."""
     global _initialized
     if not _initialized:
-        wp.config.quiet = True
+        wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
         wp.init()
         _initialized = True
 
