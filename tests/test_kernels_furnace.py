@@ -1,5 +1,6 @@
 """Furnace: the camera inside a closed sphere of albedo ρ and emission Le sees Le / (1 - ρ), and
-Le (1 - ρ^(N+1)) / (1 - ρ) with max bounces N. Checks bounce counting, MIS and Russian roulette together."""
+Le (1 - ρ^(N+1)) / (1 - ρ) with max bounces N. Checks bounce counting, MIS and Russian roulette together
+(unbiased termination at ρ = 0.99, where paths are a hundred bounces long)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,12 @@ from addon.kernels import Renderer, render_progressive
 from tests.analytic_scenes import furnace
 from tests.stats import z_against_exact, z_critical
 
-RHO, LE = 0.5, 1.0
+LE = 1.0
+ALBEDOS = (0.1, 0.5, 0.9, 0.99)
+# None: no effective limit. 4096 bounces leave ρ^4097 < 1e-17 even at ρ = 0.99.
+BOUNCES = (None, 0, 1, 3, 10)
+UNLIMITED = 4096
+NUM_TESTS = len(ALBEDOS) * len(BOUNCES) * 3
 
 
 def render(scene, device, samples, max_bounces, seed=1):
@@ -19,22 +25,18 @@ def render(scene, device, samples, max_bounces, seed=1):
         return r.film.mean(), r.film.variance_of_mean()
 
 
-def test_furnace_converges_to_le_over_one_minus_rho(device):
-    # 64 bounces: the truncation ρ^65 is far below the noise, so the answer is Le / (1 - ρ) = 2.
-    mean, var = render(furnace(RHO, LE, size=16), device, samples=128, max_bounces=64)
-    expected = LE / (1 - RHO)
+@pytest.mark.parametrize("max_bounces", BOUNCES)
+@pytest.mark.parametrize("rho", ALBEDOS)
+def test_furnace(device, rho, max_bounces):
+    n = UNLIMITED if max_bounces is None else max_bounces
+    mean, var = render(furnace(rho, LE, size=16), device, samples=64, max_bounces=n)
+    expected = LE * (1 - rho ** (n + 1)) / (1 - rho)
     assert np.all(np.isfinite(mean))
-    rel = abs(mean.mean() / expected - 1)
-    assert rel < 0.01, f"furnace mean {mean.mean():.5f}, expected {expected} within 1%"
     z = z_against_exact(mean, var, [expected] * 3)
-    assert np.all(np.abs(z) < z_critical(3)), f"z = {z}"
+    assert np.all(np.abs(z) < z_critical(NUM_TESTS)), f"ρ={rho} N={n}: mean {mean.mean():.5f}, expected {expected:.5f}, z {z}"
 
 
-@pytest.mark.parametrize("max_bounces", [0, 1, 2, 3, 6])
-def test_furnace_truncated_at_max_bounces(device, max_bounces):
-    mean, var = render(furnace(RHO, LE, size=16), device, samples=64, max_bounces=max_bounces)
-    expected = LE * (1 - RHO ** (max_bounces + 1)) / (1 - RHO)
-    z = z_against_exact(mean, var, [expected] * 3)
-    # Five bounce limits are tested in this family, three channels each.
-    assert np.all(np.abs(z) < z_critical(15)), f"N={max_bounces}: mean {mean.mean():.5f}, expected {expected}, z {z}"
-    assert abs(mean.mean() / expected - 1) < 0.01
+def test_furnace_within_one_percent(device):
+    """The foundation's acceptance number: ρ = 0.5, Le = 1 gives 2 within 1 %."""
+    mean, _ = render(furnace(0.5, LE, size=16), device, samples=128, max_bounces=64)
+    assert abs(mean.mean() / 2.0 - 1) < 0.01, mean.mean()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import traceback
 
 from ..kernels import Renderer, describe_device, render_progressive, resolve_device
+from ..kernels.renderer import load_kernels
 from . import compat
 from .errors import ErrorLog, ExportError
 from .export import export_scene
@@ -45,6 +46,8 @@ def _render(engine, depsgraph) -> None:
     if warning:
         log.warn(warning)
     device_name = describe_device(device)
+    engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
+    load_kernels(device)
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     renderer = Renderer(scene, device=device, max_bounces=settings.max_bounces, seed=settings.seed)
     try:

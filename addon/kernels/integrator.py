@@ -24,9 +24,11 @@ from .sampling import (
 from .upload import CameraParams
 
 # Russian roulette starts once this many bounces are done, so that short paths, which carry most of the
-# image, never pay its variance (Cycles also waits a few bounces).
+# image, never pay its variance (Cycles also waits a few bounces). A path survives with probability
+# min(max throughput component, 1), as in Cycles: since albedo <= 1 the reweighted throughput stays <= 1, and
+# no cap below 1 is applied, which would make the variance infinite for albedo near 1 (a cap q < ρ lets the
+# reweighted throughput grow as (ρ/q)^k while paths survive as q^k).
 RR_START_BOUNCE = wp.constant(3)
-RR_MAX_SURVIVAL = wp.constant(0.95)
 
 
 @wp.func
@@ -167,7 +169,7 @@ def trace_paths(
             throughput = wp.cw_mul(throughput, rho)
 
             if bounce + 1 >= RR_START_BOUNCE:
-                survive = wp.min(max_component(throughput), RR_MAX_SURVIVAL)
+                survive = wp.min(max_component(throughput), 1.0)
                 if wp.randf(rng) >= survive:
                     break
                 throughput = throughput / survive

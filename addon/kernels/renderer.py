@@ -22,6 +22,13 @@ from .validate import sanitize_scene
 SLICES_PER_THREAD = 4
 
 
+def load_kernels(device: str) -> None:
+    """Compile the integrator for ``device``, or load it from Warp's kernel cache (seconds the first time,
+    milliseconds after), before any thread launches it, so that none waits on another."""
+    init_warp()
+    wp.load_module(trace_paths.module, device=device)
+
+
 class Renderer:
     """Renders ``scene`` progressively: each :meth:`add_samples` call adds samples to every pixel."""
 
@@ -41,8 +48,7 @@ class Renderer:
         bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
         self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self._pool = ThreadPoolExecutor(self.threads) if len(self._slices) > 1 else None
-        # Compile (or load from the kernel cache) before any thread launches, so that none waits on another.
-        wp.load_module(trace_paths.module, device=device)
+        load_kernels(device)
 
     def _launch(self, pixel_offset: int, count: int, first_sample: int, num_samples: int) -> None:
         d = self.dscene
