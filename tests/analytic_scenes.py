@@ -57,3 +57,72 @@ def furnace(albedo: float = 0.5, emission: float = 1.0, size: int = 8) -> Scene:
         vertices=v, triangles=t, triangle_material=np.zeros(len(t), np.int32),
         material_albedo=[[albedo] * 3], material_emission=[[emission] * 3],
     )
+
+
+def lambert_irradiance(points: np.ndarray, normal: np.ndarray, triangles: np.ndarray, radiance: float) -> np.ndarray:
+    """Exact irradiance at ``points`` (P, 3) with unit ``normal`` from uniformly emitting triangles (T, 3, 3),
+    each seen from its emitting side and wholly above the points' horizon: Lambert's contour integral
+    E = L/2 Σ_edges θ_e (n · γ_e) (Arvo, "Analytic methods for simulated light transport", 1995, eq. 3.6)."""
+    e = np.zeros(len(points))
+    for tri in triangles:
+        r = tri[None, :, :] - points[:, None, :]  # (P, 3, 3) vertex directions
+        r /= np.linalg.norm(r, axis=-1, keepdims=True)
+        total = np.zeros(len(points))
+        for i in range(3):
+            a, b = r[:, i], r[:, (i + 1) % 3]
+            theta = np.arccos(np.clip((a * b).sum(-1), -1, 1))
+            g = np.cross(a, b)
+            g /= np.maximum(np.linalg.norm(g, axis=-1, keepdims=True), 1e-300)
+            total += theta * (g @ normal)
+        e += np.abs(total)
+    return 0.5 * radiance * e
+
+
+def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24) -> tuple[Scene, np.ndarray]:
+    """A large diffuse plane z = 0 lit by an emitter above it, seen at an angle by a camera that does not see
+    the emitter; direct light only (max bounces 1). Returns the scene and each pixel's exact value
+    ρ/π · E averaged over the pixel (8 x 8 points per pixel, the image is smooth at that scale).
+
+    light: 'sphere' (a tessellated sphere, radius 0.25 at height 1, radiance 40: the sphere light of the
+    accuracy tests, P/(4πd²)cos θ away from it) or 'tiny' (a 2 mm square of radiance 1e6 at height 1)."""
+    plane_v = np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32)
+    plane_t = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    if light == "sphere":
+        lv, lt = uv_sphere(0.25, 12, 24)
+        lv = lv + np.array([0, 0, 1.0], np.float32)
+        le = 40.0
+    else:
+        h = 1e-3
+        lv = np.array([[-h, -h, 1], [h, -h, 1], [h, h, 1], [-h, h, 1]], np.float32)
+        lt = np.array([[0, 2, 1], [0, 3, 2]], np.int32)  # facing down
+        le = 1e6
+    verts = np.vstack([plane_v, lv])
+    tris = np.vstack([plane_t, lt + len(plane_v)])
+    cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
+    scene = Scene(width=size, height=size, camera=cam, vertices=verts, triangles=tris,
+                  triangle_material=np.r_[np.zeros(2), np.ones(len(lt))].astype(np.int32),
+                  material_albedo=[[albedo] * 3, [0, 0, 0]], material_emission=[[0, 0, 0], [le] * 3])
+    # Where each pixel's sub-sample rays meet the plane (row 0 at the bottom, as the film stores it).
+    k = 8
+    off = (np.arange(k) + 0.5) / k
+    px = (np.arange(size)[:, None] + off[None, :]).reshape(-1)
+    sx = (2 * px / size - 1) * cam.tan_half_x
+    sy = (2 * px / size - 1) * cam.tan_half_y
+    m = cam.to_world
+    gy, gx = np.meshgrid(sy, sx, indexing="ij")
+    d = gx[..., None] * m[:3, 0] + gy[..., None] * m[:3, 1] - m[:3, 2]
+    t = -m[2, 3] / d[..., 2]
+    hit = m[:3, 3] + t[..., None] * d
+    # Triangles of the emitter facing the point by their winding (the tiny square's faces down; for the convex
+    # sphere those are exactly the visible ones).
+    light_tris = lv[lt].astype(np.float64)
+    centre = light_tris.mean(axis=1)
+    n_tri = np.cross(light_tris[:, 1] - light_tris[:, 0], light_tris[:, 2] - light_tris[:, 0])
+    pts = hit.reshape(-1, 3)
+    e = np.zeros(len(pts))
+    for j in range(len(light_tris)):
+        facing = ((pts - centre[j]) @ n_tri[j]) > 0
+        if facing.any():
+            e[facing] += lambert_irradiance(pts[facing], np.array([0, 0, 1.0]), light_tris[j:j + 1], le)
+    expected = (albedo / np.pi) * e.reshape(size, k, size, k).mean(axis=(1, 3))
+    return scene, expected

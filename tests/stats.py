@@ -68,3 +68,14 @@ def assert_agrees(ours: np.ndarray, ref: np.ndarray, grid: int = 4, what: str = 
     assert not bad, (f"{what}: regions differ from the reference beyond the noise (|z| > {crit:.2f}): {bad}; "
                      f"relative difference of the image mean {rel.round(4)}")
     return z
+
+
+def z_regions_against_exact(mean_image: np.ndarray, var_of_mean: np.ndarray, expected: np.ndarray,
+                            grid: int = 4) -> dict[str, np.ndarray]:
+    """z per region and channel of the image against an exact expected image of the same shape."""
+    out = {}
+    expected = np.broadcast_to(np.asarray(expected, np.float64), mean_image.shape)
+    for name, (ys, xs) in regions(mean_image.shape[0], mean_image.shape[1], grid):
+        out[name] = z_against_exact(mean_image[ys, xs], var_of_mean[ys, xs],
+                                    expected[ys, xs].reshape(-1, mean_image.shape[2]).mean(axis=0))
+    return out

@@ -12,7 +12,7 @@ from __future__ import annotations
 import warp as wp
 
 from .lights import pdf_emissive_triangle, sample_emissive_triangle
-from .offset import offset_ray_origin
+from .offset import barycentric_point, offset_ray_origin
 from .sampling import (
     INV_PI,
     basis_to_world,
@@ -42,14 +42,11 @@ def finite_vec3(v: wp.vec3) -> bool:
 
 
 @wp.func
-def triangle_point(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32), face: int,
-                   u: float, v: float) -> wp.vec3:
-    """The hit point rebuilt from barycentrics (Warp's convention: u p0 + v p1 + (1 - u - v) p2): its error is a
-    few ulps of the vertices, independent of the ray's length, as the origin offset assumes."""
-    p0 = points[indices[3 * face + 0]]
-    p1 = points[indices[3 * face + 1]]
-    p2 = points[indices[3 * face + 2]]
-    return u * p0 + v * p1 + (1.0 - u - v) * p2
+def hit_point(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32), face: int, u: float, v: float):
+    """The hit point rebuilt from barycentrics (Warp's convention: u p0 + v p1 + (1 - u - v) p2) and its
+    rounding-error bound: the error is a few ulps of the vertices, whatever the ray's length."""
+    return barycentric_point(points[indices[3 * face + 0]], points[indices[3 * face + 1]],
+                             points[indices[3 * face + 2]], u, v)
 
 
 @wp.kernel
@@ -114,7 +111,7 @@ def trace_paths(
             cos_in = wp.dot(n_geo, direction)
             # Two-sided surfaces: shade on the side the ray arrived from.
             n = wp.where(cos_in < 0.0, n_geo, -n_geo)
-            p = triangle_point(points, indices, face, hit.u, hit.v)
+            p, p_error = hit_point(points, indices, face, hit.u, hit.v)
 
             le = emission[mat]
             if max_component(le) > 0.0:
@@ -130,7 +127,7 @@ def trace_paths(
             rho = albedo[mat]
             if max_component(rho) <= 0.0:
                 break
-            p_out = offset_ray_origin(p, n)
+            p_out = offset_ray_origin(p, p_error, n)
 
             # Next-event estimation: one point on one emissive triangle, chosen by power.
             if num_lights > 0:
@@ -149,7 +146,8 @@ def trace_paths(
                     if cos_surface > 0.0 and cos_light != 0.0 and ls.pdf_area > 0.0:
                         light_pdf = pdf_emissive_triangle(light_pmf[ls.triangle], areas[ls.triangle], dist, cos_light)
                         # Aim at the light point moved off the light towards us, and stop just before it.
-                        target = offset_ray_origin(ls.position, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
+                        target = offset_ray_origin(ls.position, ls.error,
+                                                   wp.where(cos_light < 0.0, ls.normal, -ls.normal))
                         occluded = wp.mesh_query_ray_anyhit(mesh, p_out, target - p_out, 1.0)
                         if not occluded:
                             le_light = emission[triangle_material[ls.triangle]]

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from .offset import barycentric_point
 from .sampling import sample_discrete_cdf, sample_triangle_uniform
 
 # Rec. 709 luminance weights: what "power" means for choosing among coloured lights.
@@ -50,6 +51,8 @@ def build_light_distribution(emission: np.ndarray, areas: np.ndarray) -> LightDi
 class LightSample:
     triangle: int
     position: wp.vec3
+    error: wp.vec3
+    """Bound on the rounding error of ``position`` (for the shadow ray's end point offset)."""
     normal: wp.vec3
     """Unit geometric normal of the chosen triangle (by winding; emission is two-sided)."""
     pdf_area: float
@@ -77,7 +80,9 @@ def sample_emissive_triangle(
     b = sample_triangle_uniform(u1, u2)
     s = LightSample()
     s.triangle = tri
-    s.position = b[0] * p0 + b[1] * p1 + (1.0 - b[0] - b[1]) * p2
+    position, error = barycentric_point(p0, p1, p2, b[0], b[1])
+    s.position = position
+    s.error = error
     # The area comes from the host's float64 computation, the same number pdf_emissive_triangle uses.
     s.normal = wp.normalize(wp.cross(p1 - p0, p2 - p0))
     s.pdf_area = pmf[tri] / areas[tri]

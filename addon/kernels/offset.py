@@ -1,31 +1,57 @@
 """Robust, scale-independent ray origins.
 
-Wächter and Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray Tracing Gems (2019), ch. 6:
-move the hit point along the geometric normal, towards the side the new ray leaves, by a fixed number of units
-in the last place of each coordinate, and by a fixed distance near the origin where ulps become tiny. The
-paper adds integers to the float bits; here the same step is written in float arithmetic: for |x| >= 1/32 an
-ulp of x lies in [|x| 2^-24, |x| 2^-23], so ``|x| * INT_SCALE * 2^-23`` is between 128 and 256 ulps, which keeps
-the paper's margin over the few-ulp error of a reconstructed hit point. No epsilon depends on the scene's size.
+Three errors separate a computed hit point from its surface as the next ray-triangle test sees it, and the
+origin of the next ray is moved past all of them, along the geometric normal, towards the side the new ray
+leaves (never through the surface):
+1. the rounding of the point itself, rebuilt from barycentrics: bounded as in pbrt-v4 (Pharr, Jakob,
+   Humphreys, 4th ed., 6.8.5) by γ₇ (|b₀ p₀| + |b₁ p₁| + |b₂ p₂|) per component; the distance to move is that
+   bound projected on the normal, dot(|n|, error);
+2. the rounding inside Warp's watertight ray-triangle test, which works on vertex coordinates relative to
+   the ray origin and, unlike pbrt-v4's, does not reject hits within its own error of t = 0: a ray leaving a
+   large triangle at a grazing angle can hit it again. Its error grows with the distance from the origin to
+   the triangle's vertices, so the point also moves by TRIANGLE_TEST_ULPS ε times the largest such distance;
+3. the rounding of the moved point: Wächter and Binder, "A Fast and Robust Method for Avoiding
+   Self-Intersection", Ray Tracing Gems (2019), ch. 6, step a fixed number of ulps of each coordinate (the
+   paper adds integers to the float bits; here, for any |x|, an ulp lies in [|x| 2^-24, |x| 2^-23], so
+   ``|x| * 256 * 2^-23`` is 128 to 256 ulps). The paper's fixed step near the origin is not used: it is an
+   absolute length (1/65536), 7 % of a Cornell box scaled by 1e-4, and the bounds above already cover
+   points near zero.
+Every term is relative to the coordinates in play, so no epsilon depends on the scene's size: the Cornell box
+renders the same at 1e-4 and 1e4 scale, and 1e6 units from the origin (the camera-relative export keeps
+coordinates small).
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-ORIGIN = wp.constant(1.0 / 32.0)
-FLOAT_SCALE = wp.constant(1.0 / 65536.0)
-# INT_SCALE (256) ulps, times 2^-23 (one ulp of 1.0 relative to the value).
+# 256 ulps of a value, relative to it (2^-23 is one ulp of 1.0); the floor keeps zero from giving no step.
 ULP_STEP = wp.constant(256.0 / 8388608.0)
+TINY = wp.constant(1.0e-30)
+# γ₇ = 7ε / (1 - 7ε) with ε = 2^-24, the unit roundoff of float32 (pbrt-v4's gamma(7)).
+GAMMA_7 = wp.constant(7.0 * 5.960464477539063e-08 / (1.0 - 7.0 * 5.960464477539063e-08))
+TRIANGLE_TEST_ULPS = wp.constant(32.0 * 5.960464477539063e-08)
+
+
+@wp.func
+def barycentric_point(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, b0: float, b1: float):
+    """b0 p0 + b1 p1 + (1 - b0 - b1) p2, and the bound on how far off its surface a ray test may see it, per
+    component (terms 1 and 2 of the module docstring)."""
+    b2 = 1.0 - b0 - b1
+    p = b0 * p0 + b1 * p1 + b2 * p2
+    rounding = GAMMA_7 * (wp.abs(b0) * wp.abs(p0) + wp.abs(b1) * wp.abs(p1) + wp.abs(b2) * wp.abs(p2))
+    reach = wp.max(wp.length(p0 - p), wp.max(wp.length(p1 - p), wp.length(p2 - p)))
+    return p, rounding + wp.vec3(TRIANGLE_TEST_ULPS * reach)
 
 
 @wp.func
 def offset_component(x: float, n: float) -> float:
-    m = wp.abs(x)
-    step = wp.where(m < ORIGIN, FLOAT_SCALE, m * ULP_STEP)
-    return x + n * step
+    return x + n * wp.max(wp.abs(x), TINY) * ULP_STEP
 
 
 @wp.func
-def offset_ray_origin(p: wp.vec3, n: wp.vec3) -> wp.vec3:
-    """``p`` moved off its surface along ``n`` (the geometric normal, flipped to the side the ray leaves)."""
-    return wp.vec3(offset_component(p[0], n[0]), offset_component(p[1], n[1]), offset_component(p[2], n[2]))
+def offset_ray_origin(p: wp.vec3, error: wp.vec3, n: wp.vec3) -> wp.vec3:
+    """``p`` moved off its surface along ``n`` (the unit geometric normal, flipped to the side the new ray
+    leaves) past its ``error`` bound, then by the Wächter-Binder step."""
+    q = p + wp.dot(wp.abs(n), error) * n
+    return wp.vec3(offset_component(q[0], n[0]), offset_component(q[1], n[1]), offset_component(q[2], n[2]))

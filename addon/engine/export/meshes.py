@@ -52,7 +52,8 @@ class MeshExport:
         return self._material_index[key]
 
     def add(self, name: str, local: LocalMesh, matrix: np.ndarray, origin: np.ndarray, slot_materials: np.ndarray):
-        world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
+        with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf vertices: dropped, with a warning, later
+            world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
         self.vertices.append(world.astype(np.float32))
         self.triangles.append(local.triangles + self._vertex_count)
         self._vertex_count += len(local.vertices)

@@ -1,0 +1,62 @@
+"""Scenes with exact answers, z-tested with the renderer's own variance: emitters over a diffuse plane,
+long accumulation, and the extremes of image size."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from addon.kernels import Renderer, Scene, render_progressive
+from tests.analytic_scenes import furnace, look_at_camera, plane_under_light
+from tests.stats import z_against_exact, z_critical, z_regions_against_exact
+
+
+@pytest.mark.parametrize("light", ["sphere", "tiny"])
+def test_emitter_over_a_plane(device, light):
+    """Direct light from a sphere light (P/(4πd²)·cos θ for a sphere; Lambert's exact formula for its
+    triangles) and from a 2 mm light of radiance 1e6, per region of the image."""
+    scene, expected = plane_under_light(light)
+    with Renderer(scene, device=device, max_bounces=1, seed=2) as r:
+        render_progressive(r, samples=64)
+        mean, var = r.film.mean(), r.film.variance_of_mean()
+    assert np.all(np.isfinite(mean))
+    z = z_regions_against_exact(mean, var, expected[..., None])
+    crit = z_critical(2 * len(z) * 3)  # two lights in this family
+    bad = {k: v.round(2) for k, v in z.items() if np.any(np.abs(v) > crit)}
+    assert not bad, f"{light}: {bad}; image mean {mean.mean():.5f} vs exact {expected.mean():.5f}"
+    assert abs(mean.mean() / expected.mean() - 1) < 0.02
+
+
+def test_long_accumulation_does_not_drift(device):
+    """65,536 samples: a zero-variance pixel keeps its exact value, and a noisy one stays unbiased."""
+    le = np.float32(0.1)  # not a dyadic fraction: a float32 running sum would drift
+    v = np.array([[-10, 5, -10], [10, 5, -10], [10, 5, 10], [-10, 5, 10]], np.float32)
+    quad = Scene(width=2, height=1, camera=look_at_camera((0, 0, 0), (0, 1, 0)), vertices=v,
+                 triangles=[[0, 1, 2], [0, 2, 3]], triangle_material=[0, 0], material_albedo=[[0, 0, 0]],
+                 material_emission=[[le] * 3])
+    with Renderer(quad, device=device, max_bounces=0) as r:
+        render_progressive(r, samples=65536)
+        assert r.film.samples == 65536
+        assert np.all(r.film.mean() == np.float64(le)), r.film.mean()
+    with Renderer(furnace(0.5, 1.0, size=2), device=device, max_bounces=64) as r:
+        render_progressive(r, samples=65536)
+        z = z_against_exact(r.film.mean(), r.film.variance_of_mean(), [2.0] * 3)
+    assert np.all(np.abs(z) < z_critical(3)), z
+
+
+@pytest.mark.parametrize("size", [(1, 1), (7680, 4320)])
+def test_extreme_image_sizes(device, size):
+    """1 x 1 and 8K: a full-frame emitter is exactly Le in every pixel (one ray a sample keeps 8K fast)."""
+    le = [0.75, 1.5, 3.0]
+    v = np.array([[-10, 5, -10], [10, 5, -10], [10, 5, 10], [-10, 5, 10]], np.float32)
+    scene = Scene(width=size[0], height=size[1], camera=look_at_camera((0, 0, 0), (0, 1, 0), fov_deg=60,
+                                                                        aspect=size[0] / size[1]),
+                  vertices=v, triangles=[[0, 1, 2], [0, 2, 3]], triangle_material=[0, 0],
+                  material_albedo=[[0.5] * 3], material_emission=[le])
+    with Renderer(scene, device=device, max_bounces=0) as r:
+        render_progressive(r, samples=1 if size[0] > 1 else 16)
+        image = r.film.rgba()
+    assert image.shape == (size[1], size[0], 4)
+    assert np.all(image[..., :3] == np.array(le, np.float32)) and np.all(image[..., 3] == 1)

@@ -1,0 +1,107 @@
+"""Deep and unbalanced BVHs must not lose hits. Warp's traversal stack holds 32 entries and silently stops
+when it overflows (../shared/docs/warp.md); these meshes make every builder go deep, and the closest hit of
+each ray is compared with a brute-force float64 intersection over all triangles (the test oracle)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import warp as wp
+
+from addon.kernels.device import init_warp
+
+
+@wp.kernel
+def closest_hits(mesh: wp.uint64, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+                 faces: wp.array(dtype=wp.int32), ts: wp.array(dtype=float)):
+    i = wp.tid()
+    hit = wp.mesh_query_ray(mesh, origins[i], dirs[i], 1.0e30)
+    faces[i] = -1
+    ts[i] = -1.0
+    if hit.result:
+        faces[i] = hit.face
+        ts[i] = hit.t
+
+
+def brute_force(v: np.ndarray, t: np.ndarray, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Closest t per ray over all triangles (Möller-Trumbore in float64; inf for a miss)."""
+    p0, p1, p2 = (v[t[:, k]].astype(np.float64) for k in range(3))
+    e1, e2 = p1 - p0, p2 - p0
+    best = np.full(len(origins), np.inf)
+    for i in range(len(origins)):
+        o, d = origins[i].astype(np.float64), dirs[i].astype(np.float64)
+        pv = np.cross(d, e2)
+        det = (e1 * pv).sum(1)
+        ok = np.abs(det) > 0
+        inv = np.where(ok, 1 / np.where(ok, det, 1), 0)
+        tv = o - p0
+        u = (tv * pv).sum(1) * inv
+        qv = np.cross(tv, e1)
+        w = (qv @ d) * inv
+        tt = (e2 * qv).sum(1) * inv
+        hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (tt >= 0)
+        if hit.any():
+            best[i] = tt[hit].min()
+    return best
+
+
+def geometric_series(n: int = 56) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles whose size and distance grow by 1.5 at each step (1 to 5e9): every split is lopsided, and
+    each builder's tree would be 56 deep. (Beyond about 1e12, Warp's ray query misses even a lone
+    triangle, BVH or not: a float range limit, which camera-relative export keeps scenes far from.)"""
+    s = 1.5 ** np.arange(n)
+    base = np.array([[0, -0.4, -0.4], [0, 0.4, -0.4], [0, 0, 0.4]])
+    v = (base[None] * s[:, None, None] + np.stack([s, np.zeros(n), np.zeros(n)], -1)[:, None, :]).reshape(-1, 3)
+    return v.astype(np.float32), np.arange(3 * n, dtype=np.int32).reshape(n, 3)
+
+
+def stacked(n: int = 5000) -> tuple[np.ndarray, np.ndarray]:
+    """Thousands of triangles at almost the same place (nothing to split) and a few far away."""
+    rng = np.random.default_rng(3)
+    centres = np.vstack([rng.normal(0, 1e-4, (n, 3)), rng.uniform(-50, 50, (20, 3))])
+    base = np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0, 0.5, 0]])
+    v = (centres[:, None, :] + base[None]).reshape(-1, 3)
+    return v.astype(np.float32), np.arange(len(v), dtype=np.int32).reshape(-1, 3)
+
+
+def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
+    """Rays from random far points towards random triangles' centroids: each must hit something."""
+    rng = np.random.default_rng(seed)
+    pick = rng.integers(0, len(t), count)
+    target = v[t[pick]].astype(np.float64).mean(axis=1)
+    scale = np.maximum(np.abs(target).max(axis=1, keepdims=True), 1.0)
+    direction = rng.normal(size=(count, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    origins = target - direction * 3 * scale
+    return origins.astype(np.float32), direction.astype(np.float32)
+
+
+def builders_for(device: str) -> list[str | None]:
+    return [None, "sah", "median", "lbvh"] if device == "cpu" else [None, "lbvh", "sah"]
+
+
+@pytest.mark.parametrize("shape", ["geometric_series", "stacked"])
+def test_pathological_bvh_loses_no_hits(device, shape):
+    init_warp()
+    v, t = {"geometric_series": geometric_series, "stacked": stacked}[shape]()
+    origins, dirs = rays_at_centroids(v, t, 400, seed=1)
+    expected = brute_force(v, t, origins, dirs)
+    assert np.all(np.isfinite(expected)), "the oracle itself missed a centroid"
+    for builder in builders_for(device):
+        pts = wp.array(v, dtype=wp.vec3, device=device)
+        idx = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
+        try:
+            mesh = wp.Mesh(points=pts, indices=idx, bvh_constructor=builder) if builder else wp.Mesh(pts, idx)
+        except (RuntimeError, ValueError) as e:  # a builder this device does not offer
+            pytest.skip(f"{builder} on {device}: {e}")
+        faces = wp.empty(len(origins), dtype=wp.int32, device=device)
+        ts = wp.empty(len(origins), dtype=float, device=device)
+        wp.launch(closest_hits, len(origins), inputs=[mesh.id, wp.array(origins, dtype=wp.vec3, device=device),
+                                                      wp.array(dirs, dtype=wp.vec3, device=device), faces, ts],
+                  device=device)
+        got_t = ts.numpy().astype(np.float64)
+        lost = np.flatnonzero(faces.numpy() < 0)
+        assert len(lost) == 0, f"{shape}, builder {builder or 'default'}: {len(lost)} of {len(origins)} hits lost"
+        # float32 against float64: a relative difference of a few ulps of the distance.
+        rel = np.abs(got_t - expected) / np.maximum(expected, 1e-30)
+        assert np.all(rel < 1e-4), f"{shape}, builder {builder or 'default'}: closest hit wrong, max rel {rel.max()}"
