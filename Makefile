@@ -1,6 +1,7 @@
 # warptrace: `make render` and `make test` do all the set-up they need.
 #   make render      .venv (bpy 5.3, Python 3.13), then render blend_scenes/cornell_box.blend to out/
 #   make test        the test suite in .venv; the command-line test uses Debian's blender where installed
+#   make test-slow   the long cases (marked slow: 8K renders)
 #   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
 #   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes)
 #   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
@@ -11,7 +12,7 @@ PY311 ?= $(firstword $(shell command -v python3.11) $(shell command -v python3))
 BLENDER ?= $(shell command -v blender)
 PYTEST_ARGS ?=
 
-.PHONY: render test test-bpy50 refs scenes clean
+.PHONY: render test test-slow test-bpy50 refs scenes clean
 
 .venv/ready: requirements.txt
 	@test -n "$(PY313)" || { echo "Python 3.13 is needed for bpy 5.3 (pyenv install 3.13)"; exit 1; }
@@ -36,10 +37,13 @@ render: .venv/ready
 	.venv/bin/python benchmarks/render_blend.py blend_scenes/cornell_box.blend out/cornell_box
 
 test: .venv/ready $(BLENDER_PY)
-	.venv/bin/python -m pytest tests $(PYTEST_ARGS)
+	.venv/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
+
+test-slow: .venv/ready $(BLENDER_PY)
+	.venv/bin/python -m pytest tests -m slow $(PYTEST_ARGS)
 
 test-bpy50: .venv-bpy50/ready $(BLENDER_PY)
-	.venv-bpy50/bin/python -m pytest tests $(PYTEST_ARGS)
+	.venv-bpy50/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
 
 refs: .venv/ready
 	.venv/bin/python benchmarks/render_cycles_reference.py blend_scenes/cornell_box.blend \
@@ -47,6 +51,7 @@ refs: .venv/ready
 
 scenes:
 	$(BLENDER) -b --factory-startup --python blend_scenes/build_cornell_box.py
+	$(BLENDER) -b --factory-startup --python blend_scenes/hard/build_hard_scenes.py
 
 clean:
 	rm -rf out .pytest_cache

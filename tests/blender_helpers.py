@@ -13,8 +13,10 @@ def render_to_exr(bpy, path: str) -> np.ndarray:
     """``bpy.ops.render.render(write_still=True)`` of the current scene with warptrace; (H, W, 4) top row first."""
     scene = bpy.context.scene
     scene.render.engine = "WARPTRACE"
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    scene.render.image_settings.color_depth = "32"
+    settings = scene.render.image_settings
+    if settings.file_format != "OPEN_EXR":
+        settings.file_format = "OPEN_EXR"
+        settings.color_depth = "32"
     scene.render.use_file_extension = False
     scene.render.filepath = path
     assert bpy.ops.render.render(write_still=True) == {"FINISHED"}

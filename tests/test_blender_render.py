@@ -102,3 +102,22 @@ def test_empty_scene_renders_the_world(bpy_addon, tmp_path):
     image = render_to_exr(bpy, str(tmp_path / "empty.exr"))
     assert np.allclose(image[..., :3], [0.4, 0.8, 1.2], rtol=1e-6)
     assert os.path.getsize(tmp_path / "empty.exr") > 0
+
+
+@pytest.mark.parametrize("size", [(1, 1), pytest.param((7680, 4320), marks=pytest.mark.slow)])
+def test_extreme_resolutions(bpy_addon, tmp_path, size):
+    """1 x 1 and 8K through Blender: the render result has the size and exactly the world's colour."""
+    bpy = bpy_addon
+    from blend_scenes import builders
+
+    # Blender's resolution is at least 4 pixels; 1 x 1 is 4 x 4 at 25 %.
+    scene = builders.empty_scene(max(size[0], 4), max(size[1], 4))
+    if size == (1, 1):
+        scene.render.resolution_percentage = 25
+    builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
+    builders.set_world_colour(scene.world, (0.25, 0.5, 1.0), 1.0)
+    scene.warptrace.samples = 1
+    scene.render.image_settings.color_depth = "16"
+    image = render_to_exr(bpy, str(tmp_path / "size.exr"))
+    assert image.shape == (size[1], size[0], 4)
+    assert np.all(image == np.array([0.25, 0.5, 1.0, 1.0]))

@@ -37,7 +37,16 @@ def test_cornell_box_far_away_and_at_any_scale(bpy_addon, tmp_path, cornell_base
     image = render(bpy, tmp_path, "moved", samples=128, seed=2)
     assert np.all(np.isfinite(image))
     # Acne darkens and leaks brighten regions: both show as a difference beyond the noise of the two renders.
-    assert_agrees(image[..., :3], cornell_baseline[..., :3], grid=4, what=f"offset {offset:g}, scale {scale:g}")
+    z = assert_agrees(image[..., :3], cornell_baseline[..., :3], grid=4, what=f"offset {offset:g}, scale {scale:g}")
+    rel = image[..., :3].mean() / cornell_baseline[..., :3].mean() - 1
+    # With the baseline's own seed: the camera-relative export makes a moved scene the very same floats.
+    same_seed = render(bpy, tmp_path, "moved_seed1", samples=128, seed=1)[..., :3]
+    identical = np.mean(same_seed == cornell_baseline[..., :3])
+    print(f"\nMEASURED cornell offset {offset:g} scale {scale:g}: image mean {rel * 100:+.2f} % vs at the origin "
+          f"(other seed), largest region |z| {max(abs(v).max() for v in z.values()):.2f}; same seed: "
+          f"{identical * 100:.1f} % of values bit-identical")
+    if scale == 1.0:
+        assert identical == 1.0, "moving the scene changed the floats the renderer sees"
 
 
 @pytest.mark.parametrize("variant", ["closed_box", "closed_box_separate_faces", "closed_box_thin_walls"])
@@ -45,12 +54,14 @@ def test_no_light_escapes_a_closed_box(bpy_addon, tmp_path, variant):
     hard.SCENES[variant]()
     image = render(bpy_addon, tmp_path, variant, samples=64)
     lit = np.count_nonzero(image[..., :3])
+    print(f"\nMEASURED {variant}: {lit} lit values of {image[..., :3].size}, max {image[..., :3].max()}")
     assert lit == 0, f"{variant}: {lit} channel values lit by light that leaked (max {image[..., :3].max()})"
 
 
 def test_coplanar_faces_do_not_shadow_each_other(bpy_addon, tmp_path):
     hard.coplanar_faces()
     image = render(bpy_addon, tmp_path, "coplanar", samples=16)[..., :3]
+    print(f"\nMEASURED coplanar faces: pixels in [{image.min():.7f}, {image.max():.7f}] (0.25 and 0.75 exact)")
     # float32 radiance: 0.25 computed as albedo x world, to a few ulps.
     assert image.min() >= 0.25 * (1 - 1e-6), f"acne: darkest pixel {image.min()}"
     assert image.max() <= 0.75 * (1 + 1e-6)
@@ -59,6 +70,7 @@ def test_coplanar_faces_do_not_shadow_each_other(bpy_addon, tmp_path):
 def test_grazing_camera_rays_see_no_acne(bpy_addon, tmp_path):
     hard.grazing_plane()
     image = render(bpy_addon, tmp_path, "grazing", samples=16)[..., :3]
+    print(f"\nMEASURED grazing plane: darkest pixel {image.min():.7f} (exact 0.5)")
     assert image.min() >= 0.5 * (1 - 1e-6), f"acne: darkest pixel {image.min()}"
     assert image.max() <= 1.0 + 1e-6
     # The lower half of the frame is plane, the upper part sky: both are there.
@@ -68,6 +80,7 @@ def test_grazing_camera_rays_see_no_acne(bpy_addon, tmp_path):
 def test_camera_inside_an_object_sees_no_leak(bpy_addon, tmp_path):
     hard.camera_inside_object()
     image = render(bpy_addon, tmp_path, "inside", samples=32)
+    print(f"\nMEASURED camera inside an object: max {image[..., :3].max()}")
     assert np.count_nonzero(image[..., :3]) == 0, image[..., :3].max()
 
 

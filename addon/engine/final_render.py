@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import traceback
 
-from ..kernels import Renderer, describe_device, render_progressive, resolve_device
-from ..kernels.renderer import load_kernels
+from ..kernels import describe_device, render_progressive, resolve_device
+from ..kernels.renderer import create_renderer, load_kernels
 from . import compat
 from .errors import ErrorLog, ExportError
 from .export import export_scene
@@ -49,7 +49,10 @@ def _render(engine, depsgraph) -> None:
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
     load_kernels(device)
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
-    renderer = Renderer(scene, device=device, max_bounces=settings.max_bounces, seed=settings.seed)
+    renderer, warning = create_renderer(scene, device, max_bounces=settings.max_bounces, seed=settings.seed)
+    if warning:
+        log.warn(warning)
+        device_name = describe_device(renderer.device)
     try:
         for message in renderer.warnings:
             log.warn(message)

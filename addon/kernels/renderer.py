@@ -7,6 +7,7 @@ so that a slow part of the image does not leave a core idle).
 
 from __future__ import annotations
 
+import gc
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -85,3 +86,23 @@ class Renderer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def is_out_of_memory(error: BaseException) -> bool:
+    text = str(error).lower()
+    return "failed to allocate" in text or "out of memory" in text
+
+
+def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int = 0) -> tuple[Renderer, str | None]:
+    """A Renderer on ``device``; if a GPU runs out of memory for this scene, one on the CPU instead, with a
+    warning that says so (a render should not fail because the GPU is too small for it)."""
+    try:
+        return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed), None
+    except RuntimeError as e:
+        if not (wp.get_device(device).is_cuda and is_out_of_memory(e)):
+            raise
+        name = wp.get_device(device).name
+    gc.collect()  # give back what the failed upload allocated before the CPU copy is made
+    renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed)
+    return renderer, (f"the GPU ({name}) ran out of memory for this scene: rendering on the CPU instead "
+                      "(set Device to CPU to skip the GPU)")
