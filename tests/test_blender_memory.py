@@ -27,5 +27,7 @@ def test_fifty_renders_in_one_session(bpy_addon):
         bpy.ops.render.render()
     gc.collect()
     grown = host_rss_bytes() - before
+    print(f"\nMEASURED 45 F12 renders in one Blender session: memory grew by {grown / 1e6:.2f} MB "
+          f"(one film is {film_bytes / 1e6:.1f} MB)")
     # Leaking a quarter of the film per render would grow by 45/4 films; allow less than that.
     assert grown < 45 * film_bytes / 4, f"Blender's memory grew by {grown / 1e6:.1f} MB over 45 renders"

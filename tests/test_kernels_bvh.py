@@ -105,3 +105,5 @@ def test_pathological_bvh_loses_no_hits(device, shape):
         # float32 against float64: a relative difference of a few ulps of the distance.
         rel = np.abs(got_t - expected) / np.maximum(expected, 1e-30)
         assert np.all(rel < 1e-4), f"{shape}, builder {builder or 'default'}: closest hit wrong, max rel {rel.max()}"
+        print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'} on {device}: "
+              f"0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}")

@@ -95,6 +95,7 @@ def test_cosine_hemisphere_about_an_arbitrary_normal(device):
         wp.launch(draw_cosine, N_SAMPLES, inputs=[n, 17 + k, out], device=device)
         expected = expected_counts(eval_cosine, [n], [], device)
         passed, p, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
+        print(f"\nMEASURED χ² cosine hemisphere about {n} on {device}: {text}")
         assert passed, f"normal {n}: {text}"
 
 
@@ -132,6 +133,7 @@ def test_emissive_triangle_sampling_matches_its_solid_angle_pdf(device):
     expected = expected_counts(eval_light_pdf, [mesh.id, p], [pmf, area_arr], device)
     assert abs(expected.sum() / N_SAMPLES - 1) < 1e-3, "the solid-angle pdf does not integrate to 1"
     passed, p_value, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
+    print(f"\nMEASURED χ² emissive triangles (solid angle) on {device}: {text}; pdf integrates to {expected.sum() / N_SAMPLES:.5f}")
     assert passed, text
 
 
@@ -146,5 +148,6 @@ def test_discrete_sampling_by_power(device):
     assert np.all(observed[weights == 0] == 0), "a zero-power light was chosen"
     expected = N_SAMPLES * weights / weights.sum()
     passed, p, text = chi2_test(observed[weights > 0], expected[weights > 0], NUM_TESTS)
+    print(f"\nMEASURED χ² light choice by power on {device}: {text}")
     assert passed, text
     assert np.allclose(dist.pmf, weights / weights.sum(), rtol=1e-6)

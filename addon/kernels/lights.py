@@ -51,8 +51,8 @@ def build_light_distribution(emission: np.ndarray, areas: np.ndarray) -> LightDi
 class LightSample:
     triangle: int
     position: wp.vec3
-    error: wp.vec3
-    """Bound on the rounding error of ``position`` (for the shadow ray's end point offset)."""
+    error: float
+    """Bound on how far ``position`` may be off its surface (for the shadow ray's end point offset)."""
     normal: wp.vec3
     """Unit geometric normal of the chosen triangle (by winding; emission is two-sided)."""
     pdf_area: float

@@ -4,8 +4,7 @@ Three errors separate a computed hit point from its surface as the next ray-tria
 origin of the next ray is moved past all of them, along the geometric normal, towards the side the new ray
 leaves (never through the surface):
 1. the rounding of the point itself, rebuilt from barycentrics: bounded as in pbrt-v4 (Pharr, Jakob,
-   Humphreys, 4th ed., 6.8.5) by γ₇ (|b₀ p₀| + |b₁ p₁| + |b₂ p₂|) per component; the distance to move is that
-   bound projected on the normal, dot(|n|, error);
+   Humphreys, 4th ed., 6.8.5) by γ₇ (|b₀ p₀| + |b₁ p₁| + |b₂ p₂|) per component;
 2. the rounding inside Warp's watertight ray-triangle test, which works on vertex coordinates relative to
    the ray origin and, unlike pbrt-v4's, does not reject hits within its own error of t = 0: a ray leaving a
    large triangle at a grazing angle can hit it again. Its error grows with the distance from the origin to
@@ -31,17 +30,25 @@ TINY = wp.constant(1.0e-30)
 # γ₇ = 7ε / (1 - 7ε) with ε = 2^-24, the unit roundoff of float32 (pbrt-v4's gamma(7)).
 GAMMA_7 = wp.constant(7.0 * 5.960464477539063e-08 / (1.0 - 7.0 * 5.960464477539063e-08))
 TRIANGLE_TEST_ULPS = wp.constant(32.0 * 5.960464477539063e-08)
+SQRT_3 = wp.constant(1.7320508075688772)
+
+
+@wp.func
+def max_abs(v: wp.vec3) -> float:
+    return wp.max(wp.abs(v[0]), wp.max(wp.abs(v[1]), wp.abs(v[2])))
 
 
 @wp.func
 def barycentric_point(p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, b0: float, b1: float):
-    """b0 p0 + b1 p1 + (1 - b0 - b1) p2, and the bound on how far off its surface a ray test may see it, per
-    component (terms 1 and 2 of the module docstring)."""
+    """b0 p0 + b1 p1 + (1 - b0 - b1) p2, and a bound on how far off its surface, in any direction, a ray test
+    may see it (terms 1 and 2 of the module docstring). One scalar, so that a path carries few registers:
+    with barycentrics in [0, 1], γ₇ Σ|bᵢ pᵢ| is at most γ₇ maxᵢ |pᵢ|∞ per component, and a vector v is at most
+    √3 |v|∞ long."""
     b2 = 1.0 - b0 - b1
     p = b0 * p0 + b1 * p1 + b2 * p2
-    rounding = GAMMA_7 * (wp.abs(b0) * wp.abs(p0) + wp.abs(b1) * wp.abs(p1) + wp.abs(b2) * wp.abs(p2))
-    reach = wp.max(wp.length(p0 - p), wp.max(wp.length(p1 - p), wp.length(p2 - p)))
-    return p, rounding + wp.vec3(TRIANGLE_TEST_ULPS * reach)
+    magnitude = wp.max(max_abs(p0), wp.max(max_abs(p1), max_abs(p2)))
+    reach = wp.max(max_abs(p0 - p), wp.max(max_abs(p1 - p), max_abs(p2 - p)))
+    return p, SQRT_3 * (GAMMA_7 * magnitude + TRIANGLE_TEST_ULPS * reach)
 
 
 @wp.func
@@ -50,8 +57,8 @@ def offset_component(x: float, n: float) -> float:
 
 
 @wp.func
-def offset_ray_origin(p: wp.vec3, error: wp.vec3, n: wp.vec3) -> wp.vec3:
+def offset_ray_origin(p: wp.vec3, error: float, n: wp.vec3) -> wp.vec3:
     """``p`` moved off its surface along ``n`` (the unit geometric normal, flipped to the side the new ray
     leaves) past its ``error`` bound, then by the Wächter-Binder step."""
-    q = p + wp.dot(wp.abs(n), error) * n
+    q = p + error * n
     return wp.vec3(offset_component(q[0], n[0]), offset_component(q[1], n[1]), offset_component(q[2], n[2]))
