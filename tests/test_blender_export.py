@@ -84,3 +84,18 @@ def test_no_material_and_no_world(bpy_addon):
     s, log = export(bpy)
     assert np.allclose(s.material_albedo[s.triangle_material], 0.8), "no material: Blender's default grey"
     assert np.allclose(s.world_radiance, 0.0)
+
+
+def test_no_camera_is_a_clear_error(bpy_addon):
+    """Blender itself refuses F12 without a camera ('Cannot render, no camera'); the exporter says the same
+    where it is called directly (scripts, other entry points)."""
+    bpy = bpy_addon
+    from addon.engine.errors import ExportError
+    from blend_scenes import builders
+
+    builders.empty_scene(4, 4)
+    with pytest.raises(ExportError, match="no camera"):
+        export(bpy)
+    with pytest.raises(RuntimeError, match="no camera"):
+        bpy.context.scene.render.engine = "WARPTRACE"
+        bpy.ops.render.render()

@@ -121,3 +121,21 @@ def test_extreme_resolutions(bpy_addon, tmp_path, size):
     image = render_to_exr(bpy, str(tmp_path / "size.exr"))
     assert image.shape == (size[1], size[0], 4)
     assert np.all(image == np.array([0.25, 0.5, 1.0, 1.0]))
+
+
+def test_cuda_asked_for_without_a_gpu_renders_on_the_cpu(bpy_addon, tmp_path, capfd):
+    bpy = bpy_addon
+    from addon.kernels.device import cuda_devices
+    from blend_scenes import builders
+
+    if cuda_devices():
+        pytest.skip("this machine has a GPU")
+    scene = builders.empty_scene(4, 4)
+    builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
+    builders.set_world_colour(scene.world, (0.5, 0.5, 0.5), 1.0)
+    scene.warptrace.device = "CUDA"
+    scene.warptrace.samples = 2
+    image = render_to_exr(bpy, str(tmp_path / "nogpu.exr"))
+    text = "".join(capfd.readouterr())
+    assert "no CUDA device is available: rendering on the CPU" in text, text
+    assert np.allclose(image[..., :3], 0.5)
