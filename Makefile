@@ -3,7 +3,7 @@
 #   make test        the test suite in .venv; the command-line test uses Debian's blender where installed
 #   make test-slow   the long cases (marked slow: 8K renders)
 #   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
-#   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes)
+#   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes; fidelity-refs: those only)
 #   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
 
 SHELL := /bin/bash
@@ -12,7 +12,7 @@ PY311 ?= $(firstword $(shell command -v python3.11) $(shell command -v python3))
 BLENDER ?= $(shell command -v blender)
 PYTEST_ARGS ?=
 
-.PHONY: render test test-slow test-bpy50 refs scenes clean
+.PHONY: render test test-slow test-bpy50 refs fidelity-refs fidelity-scenes scenes clean
 
 .venv/ready: requirements.txt
 	@test -n "$(PY313)" || { echo "Python 3.13 is needed for bpy 5.3 (pyenv install 3.13)"; exit 1; }
@@ -45,13 +45,26 @@ test-slow: .venv/ready $(BLENDER_PY)
 test-bpy50: .venv-bpy50/ready $(BLENDER_PY)
 	.venv-bpy50/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
 
+FIDELITY := $(basename $(notdir $(wildcard blend_scenes/fidelity/*.blend)))
+
 refs: .venv/ready
 	.venv/bin/python benchmarks/render_cycles_reference.py blend_scenes/cornell_box.blend \
-		blend_scenes/refs/cornell_box_cycles.exr --size 64 --samples 8192 --runs 4 --bounces 8
+		blend_scenes/refs/cornell_box_cycles.exr --size 64 --samples 8192 --runs 4
+	$(MAKE) fidelity-refs
+
+fidelity-refs: .venv/ready
+	for s in $(FIDELITY); do .venv/bin/python benchmarks/render_cycles_reference.py \
+		blend_scenes/fidelity/$$s.blend blend_scenes/refs/fidelity_$$s.exr --size 64 --samples 2048 --runs 4 \
+		|| exit 1; done
 
 scenes:
 	$(BLENDER) -b --factory-startup --python blend_scenes/build_cornell_box.py
 	$(BLENDER) -b --factory-startup --python blend_scenes/hard/build_hard_scenes.py
+	$(MAKE) fidelity-scenes
+
+# Fidelity scenes use Blender 4.1+ light settings: built with the main target's bpy (5.3).
+fidelity-scenes: .venv/ready
+	.venv/bin/python blend_scenes/fidelity/build_fidelity_scenes.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -2,17 +2,23 @@
 # What one call of the device tool runs on the GPU machine (after warp-lang is installed into /tmp/site, see
 # ../shared/tools/device-warp.sh): the kernel tests on cpu and cuda:0, then the Cornell box benchmark.
 # Needs .gpu/cornell_box.npz (benchmarks/render_blend.py ... --npz) and, if the machine lacks pytest,
-# .gpu/wheels/ with its wheels. Results go to $OUT.
+# .gpu/wheels/ with its wheels. If .gpu/old/ holds an older checkout's addon/ and benchmarks/, it is timed
+# too, alternating with this one, for a same-machine comparison. Results go to $OUT.
 set -uo pipefail
 export PYTHONPATH=/tmp/site PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
-python3 -m pytest -q -p no:cacheprovider tests 2>&1 | tee "$OUT/pytest.log" | tail -n 15
+python3 -m pytest -q -s -p no:cacheprovider tests 2>&1 | tee "$OUT/pytest.log" | grep -E "MEASURED.*cuda|passed|failed|Error" | tail -n 40
 for spec in "128 256" "1024 1024"; do
   set -- $spec
-  python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples "$1" --size "$2" \
-    --json "$OUT/bench.jsonl"
+  for rep in 1 2; do
+    if [ -d .gpu/old ]; then
+      (cd .gpu/old && python3 benchmarks/render_npz.py ../cornell_box.npz --device cuda:0 --samples "$1" --size "$2" | sed 's/^/OLD /')
+    fi
+    python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples "$1" --size "$2" \
+      --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
+  done
 done
 python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cpu --samples 32 --size 256 --json "$OUT/bench.jsonl"

@@ -3,13 +3,14 @@ store it as a small EXR with the noise of its pixels, so that tests can judge a 
 of both renders.
 
     .venv/bin/python benchmarks/render_cycles_reference.py blend_scenes/cornell_box.blend \
-        blend_scenes/refs/cornell_box_cycles.exr --size 64 --samples 4096 --runs 4 --bounces 8
+        blend_scenes/refs/cornell_box_cycles.exr --size 64 --samples 8192 --runs 4
 
-It renders ``--runs`` independent images (different seeds) and writes channels R, G, B (their mean) and
-var.R, var.G, var.B: each pixel's variance of that mean, estimated from the spread of the runs (s² / runs).
-Matched settings: CPU; box pixel filter 1 px wide (warptrace jitters uniformly in the pixel); no clamping,
-denoising or adaptive sampling; Cycles' Max Bounces = warptrace's max bounces - 1 (Cycles' 0 already includes
-direct light).
+It renders ``--runs`` independent images (different seeds) and writes channels R, G, B, A (their mean) and
+var.R, var.G, var.B, var.A: each pixel's variance of that mean, estimated from the spread of the runs
+(s² / runs).
+Matched settings: CPU; the pixel filter warptrace uses (default: Blackman-Harris 1.5 px, Cycles' and
+warptrace's default); no clamping, denoising or adaptive sampling; Cycles' Max Bounces = warptrace's max
+bounces - 1 (Cycles' 0 already includes direct light).
 """
 
 from __future__ import annotations
@@ -27,10 +28,12 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import bpy  # noqa: E402  (before addon_utils, which bpy puts on the path)
 import addon_utils  # noqa: E402
 
-from benchmarks.exr import read_rgb, write_exr  # noqa: E402
+import addon  # noqa: E402
+from benchmarks.exr import read_exr, write_exr  # noqa: E402
 
 
-def configure_cycles(scene, samples: int, bounces: int, seed: int) -> None:
+def configure_cycles(scene, samples: int, bounces: int, seed: int, pixel_filter: str = "BLACKMAN_HARRIS",
+                     filter_width: float = 1.5) -> None:
     """Cycles settings that give the same expected image as warptrace with ``bounces`` max bounces."""
     addon_utils.enable("cycles", default_set=True)
     scene.render.engine = "CYCLES"
@@ -39,7 +42,7 @@ def configure_cycles(scene, samples: int, bounces: int, seed: int) -> None:
         "device": "CPU", "samples": samples, "seed": seed, "use_animated_seed": False,
         "use_adaptive_sampling": False, "use_denoising": False,
         "sample_clamp_direct": 0.0, "sample_clamp_indirect": 0.0,
-        "pixel_filter_type": "BOX", "filter_width": 1.0,
+        "pixel_filter_type": pixel_filter, "filter_width": filter_width,
         "max_bounces": cycles_bounces, "diffuse_bounces": cycles_bounces, "glossy_bounces": cycles_bounces,
         "transmission_bounces": cycles_bounces, "transparent_max_bounces": cycles_bounces, "volume_bounces": 0,
         "caustics_reflective": True, "caustics_refractive": True, "blur_glossy": 0.0,
@@ -50,11 +53,16 @@ def configure_cycles(scene, samples: int, bounces: int, seed: int) -> None:
     scene.render.use_border = False
 
 
-def render_cycles(blend: str, size: int, samples: int, bounces: int, seed: int, path: str) -> float:
-    """One Cycles render of ``blend`` at ``size`` pixels wide to an EXR; returns the seconds of render()."""
+def render_cycles(blend: str, size: int, samples: int, bounces: int | None, seed: int, path: str) -> float:
+    """One Cycles render of ``blend`` at ``size`` pixels wide to an EXR, with the scene's own warptrace settings
+    (bounces unless given, pixel filter) matched; returns the seconds of render()."""
+    if not hasattr(bpy.types.Scene, "warptrace"):
+        addon.register()
     bpy.ops.wm.open_mainfile(filepath=os.path.abspath(blend))
     scene = bpy.context.scene
-    configure_cycles(scene, samples, bounces, seed)
+    ours = scene.warptrace
+    configure_cycles(scene, samples, ours.max_bounces if bounces is None else bounces, seed,
+                     ours.pixel_filter_type, ours.filter_width)
     scene.render.resolution_percentage = 100
     aspect = scene.render.resolution_y / scene.render.resolution_x
     scene.render.resolution_x = size
@@ -74,23 +82,24 @@ def main(argv=None) -> None:
     ap.add_argument("--size", type=int, default=64, help="image width in pixels (height keeps the aspect)")
     ap.add_argument("--samples", type=int, default=4096)
     ap.add_argument("--runs", type=int, default=4)
-    ap.add_argument("--bounces", type=int, default=8, help="warptrace's max bounces to match")
+    ap.add_argument("--bounces", type=int, help="warptrace's max bounces to match (default: the scene's)")
     args = ap.parse_args(argv)
     images = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in range(args.runs):
             path = os.path.join(tmp, f"run{run}.exr")
             secs = render_cycles(args.blend, args.size, args.samples, args.bounces, seed=run, path=path)
-            images.append(read_rgb(path))
+            ch = read_exr(path)
+            images.append(np.stack([ch[c] for c in "RGBA"], axis=-1))
             print(f"run {run + 1}/{args.runs}: {args.samples} samples in {secs:.1f} s", flush=True)
     stack = np.stack(images)
     mean = stack.mean(axis=0)
     var_of_mean = stack.var(axis=0, ddof=1) / args.runs
-    channels = {c: mean[..., i] for i, c in enumerate("RGB")}
-    channels.update({f"var.{c}": var_of_mean[..., i] for i, c in enumerate("RGB")})
+    channels = {c: mean[..., i] for i, c in enumerate("RGBA")}
+    channels.update({f"var.{c}": var_of_mean[..., i] for i, c in enumerate("RGBA")})
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     write_exr(args.out, channels)
-    print(f"wrote {args.out}: mean {mean.mean(axis=(0, 1)).round(5)}, "
+    print(f"wrote {args.out}: mean RGBA {mean.mean(axis=(0, 1)).round(5)}, "
           f"{args.runs} x {args.samples} samples at {mean.shape[1]}x{mean.shape[0]}")
 
 

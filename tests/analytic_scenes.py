@@ -44,7 +44,7 @@ def look_at_camera(position, target, up=(0, 0, 1), fov_deg: float = 60.0, aspect
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, pos
     th = np.tan(np.radians(fov_deg) / 2)
-    return Camera(to_world=m, tan_half_x=th, tan_half_y=th / aspect, clip_start=1e-4, clip_end=1e6)
+    return Camera(to_world=m, half_x=th, half_y=th / aspect, clip_start=1e-4, clip_end=1e6)
 
 
 def furnace(albedo: float = 0.5, emission: float = 1.0, size: int = 8) -> Scene:
@@ -106,8 +106,8 @@ def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24
     k = 8
     off = (np.arange(k) + 0.5) / k
     px = (np.arange(size)[:, None] + off[None, :]).reshape(-1)
-    sx = (2 * px / size - 1) * cam.tan_half_x
-    sy = (2 * px / size - 1) * cam.tan_half_y
+    sx = (2 * px / size - 1) * cam.half_x
+    sy = (2 * px / size - 1) * cam.half_y
     m = cam.to_world
     gy, gx = np.meshgrid(sy, sx, indexing="ij")
     d = gx[..., None] * m[:3, 0] + gy[..., None] * m[:3, 1] - m[:3, 2]

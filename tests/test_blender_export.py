@@ -63,12 +63,12 @@ def test_camera_as_cycles_computes_it(bpy_addon):
     s, _ = export(bpy)
     assert (s.width, s.height) == (100, 50)
     # AUTO fit, landscape: the width fits the 36 mm sensor; half extent 18 / 50 at distance 1.
-    assert math.isclose(s.camera.tan_half_x, 0.36) and math.isclose(s.camera.tan_half_y, 0.18)
+    assert math.isclose(s.camera.half_x, 0.36) and math.isclose(s.camera.half_y, 0.18)
     assert math.isclose(s.camera.shift_x, 0.1 * 0.72, rel_tol=1e-6)  # shift is a float32 property
     cam.data.sensor_fit = "VERTICAL"
     cam.data.sensor_height = 24.0
     s, _ = export(bpy)
-    assert math.isclose(s.camera.tan_half_y, 0.24, rel_tol=1e-6) and math.isclose(s.camera.tan_half_x, 0.48, rel_tol=1e-6)
+    assert math.isclose(s.camera.half_y, 0.24, rel_tol=1e-6) and math.isclose(s.camera.half_x, 0.48, rel_tol=1e-6)
     # The camera looks along its local -Z: rotated 90 degrees about x, that is world +Y.
     assert np.allclose(-s.camera.to_world[:3, 2], [0.0, 1.0, 0.0], atol=1e-6)
 

@@ -65,7 +65,7 @@ def test_time_limit_keeps_a_partial_image(bpy_addon, tmp_path):
 
 
 def test_odd_scene_reports_and_renders(bpy_addon, tmp_path, capfd):
-    """A light object, an unsupported shader and a textured socket: warnings, never a crash."""
+    """An unsupported shader and a textured socket: warnings, never a crash."""
     bpy = bpy_addon
     from blend_scenes import builders
 
@@ -89,7 +89,6 @@ def test_odd_scene_reports_and_renders(bpy_addon, tmp_path, capfd):
     assert np.all(np.isfinite(image))
     assert "Glassy" in text and "not supported" in text, text
     assert "Textured" in text and "Noise Texture" in text, text
-    assert "point light" in text, text
 
 
 def test_empty_scene_renders_the_world(bpy_addon, tmp_path):

@@ -10,7 +10,7 @@ import numpy as np
 import warp as wp
 
 from addon.kernels.device import init_warp
-from addon.kernels.lights import build_light_distribution, pdf_emissive_triangle, sample_emissive_triangle
+from addon.kernels.lights import build_light_selection, pdf_emissive_triangle, sample_triangle_light
 from addon.kernels.sampling import (
     basis_to_world,
     pdf_cosine_hemisphere,
@@ -49,7 +49,8 @@ def draw_light_directions(p: wp.vec3, light_triangles: wp.array(dtype=wp.int32),
     u0 = wp.randf(rng)
     u1 = wp.randf(rng)
     u2 = wp.randf(rng)
-    s = sample_emissive_triangle(light_triangles, cdf, num_lights, pmf, areas, indices, points, u0, u1, u2)
+    tri = light_triangles[sample_discrete_cdf(cdf, num_lights, u0)]
+    s = sample_triangle_light(tri, pmf, areas, indices, points, u1, u2)
     out[i] = wp.normalize(s.position - p)
 
 
@@ -118,13 +119,13 @@ def test_emissive_triangle_sampling_matches_its_solid_angle_pdf(device):
     init_warp()
     v, t, emission = light_set()
     areas = triangle_areas(v, t).astype(np.float32)
-    dist = build_light_distribution(emission, areas)
-    assert dist.pmf[3] == 0.0 and 3 not in dist.triangles
+    dist = build_light_selection(emission, areas)
+    assert dist.triangle_pmf[3] == 0.0 and 3 not in dist.triangles
     pts = wp.array(v, dtype=wp.vec3, device=device)
     idx = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
     mesh = wp.Mesh(points=pts, indices=idx)
     arr = lambda a, dt: wp.array(a, dtype=dt, device=device)  # noqa: E731
-    pmf, area_arr = arr(dist.pmf, float), arr(areas, float)
+    pmf, area_arr = arr(dist.triangle_pmf, float), arr(areas, float)
     p = wp.vec3(0.0, 0.0, 0.0)
     out = wp.empty(N_SAMPLES, dtype=wp.vec3, device=device)
     wp.launch(draw_light_directions, N_SAMPLES,
@@ -140,7 +141,7 @@ def test_emissive_triangle_sampling_matches_its_solid_angle_pdf(device):
 def test_discrete_sampling_by_power(device):
     init_warp()
     weights = np.array([0.0, 3.0, 1e-3, 0.0, 5.0, 1.0, 0.0, 2.5], np.float64)
-    dist = build_light_distribution(np.ones((len(weights), 3)), weights)
+    dist = build_light_selection(np.ones((len(weights), 3)), weights)
     out = wp.empty(N_SAMPLES, dtype=wp.int32, device=device)
     wp.launch(draw_discrete, N_SAMPLES, inputs=[wp.array(dist.cdf, dtype=float, device=device), len(dist.cdf), 9,
                                                 out], device=device)
@@ -150,4 +151,4 @@ def test_discrete_sampling_by_power(device):
     passed, p, text = chi2_test(observed[weights > 0], expected[weights > 0], NUM_TESTS)
     print(f"\nMEASURED χ² light choice by power on {device}: {text}")
     assert passed, text
-    assert np.allclose(dist.pmf, weights / weights.sum(), rtol=1e-6)
+    assert np.allclose(dist.triangle_pmf, weights / weights.sum(), rtol=1e-6)

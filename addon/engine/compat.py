@@ -6,6 +6,7 @@ Facts from ../shared/docs/blender.md, checked against each version's API.
 from __future__ import annotations
 
 import bpy
+import numpy as np
 
 VERSION = bpy.app.version
 
@@ -50,15 +51,13 @@ def output_node(node_tree):
 
 
 def mesh_arrays(mesh):
-    """(vertices (V, 3) float32, triangles (T, 3) int32, material slot per triangle (T,) int32) of an evaluated
-    mesh, or None when it has no triangles; ``foreach_get`` into numpy only.
+    """(vertices (V, 3) float32, triangles (T, 3) int32, material slot per triangle (T,) int32, corner normals
+    (T, 3, 3) or None) of an evaluated mesh, or None when it has no triangles; ``foreach_get`` into numpy only.
 
     Where Blender has them (3.6+), the generic attributes (``position``, the face attribute ``material_index``)
     and ``loop_triangle_polygons`` are read: they are copied as whole arrays, while ``loop_triangles``
     properties go through RNA item by item (1M triangles: 5 ms against 180 ms per property).
     """
-    import numpy as np
-
     mesh.calc_loop_triangles()
     tris = mesh.loop_triangles
     n_t = len(tris)
@@ -84,7 +83,40 @@ def mesh_arrays(mesh):
             slots = per_face[polygon]
     else:
         tris.foreach_get("material_index", slots)
-    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots
+    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, tris)
+
+
+def _all_faces_flat(mesh) -> bool:
+    if mesh.has_custom_normals:
+        return False
+    if VERSION >= (4, 1, 0):
+        sharp = mesh.attributes.get("sharp_face")
+        if sharp is None:  # no attribute: every face is smooth
+            return len(mesh.polygons) == 0
+        flags = np.empty(len(mesh.polygons), bool)
+        sharp.data.foreach_get("value", flags)
+        return bool(flags.all())
+    smooth = np.empty(len(mesh.polygons), bool)
+    mesh.polygons.foreach_get("use_smooth", smooth)
+    return not smooth.any()
+
+
+def mesh_corner_normals(mesh, tris):
+    """(T, 3, 3) float32 shading normals at the triangle corners (smooth shading, sharp edges, custom split
+    normals, as Blender computes them), or None when every face is flat. Blender 4.1+ has ``corner_normals``;
+    before, ``calc_normals_split`` fills ``loops[].normal``."""
+    if _all_faces_flat(mesh):
+        return None
+    n_loops = len(mesh.loops)
+    normals = np.empty(n_loops * 3, np.float32)
+    if VERSION >= (4, 1, 0):
+        mesh.corner_normals.foreach_get("vector", normals)
+    else:
+        mesh.calc_normals_split()
+        mesh.loops.foreach_get("normal", normals)
+    corners = np.empty(len(tris) * 3, np.int32)
+    tris.foreach_get("loops", corners)
+    return normals.reshape(-1, 3)[corners].reshape(-1, 3, 3)
 
 
 def write_pass(render_pass, pixels) -> None:
@@ -121,3 +153,27 @@ def principled_unmodelled_layers(node) -> list[str]:
         if socket.is_linked or abs(value - absent) > 1e-6:
             found.append(f"{label} {'(linked)' if socket.is_linked else round(value, 3)}")
     return found
+
+
+def light_soft_falloff(light) -> bool:
+    """Whether a point or spot light of radius r is a disk facing the shading point (Blender 3.x, and 4.1+
+    with Soft Falloff, its default) rather than a sphere (4.0, or Soft Falloff off)."""
+    if VERSION < (4, 0, 0):
+        return True
+    if VERSION < (4, 1, 0):
+        return False
+    return bool(getattr(light, "use_soft_falloff", True))
+
+
+def unnormalized_point_divisor() -> float:
+    """Intensity of a radius-0 point light with Normalize off is S / this (4.5+: π; before: 4π)."""
+    import math
+
+    return math.pi if VERSION >= (4, 5, 0) else 4 * math.pi
+
+
+def area_light_divisor(area: float) -> float:
+    """Area light radiance is S / this: π A since 4.0 (Lambertian power), 4 A in Blender 3.x."""
+    import math
+
+    return math.pi * area if VERSION >= (4, 0, 0) else 4.0 * area

@@ -10,6 +10,7 @@ from __future__ import annotations
 import traceback
 
 from ..kernels import describe_device, render_progressive, resolve_device
+from ..kernels.features import features_of
 from ..kernels.renderer import create_renderer, load_kernels
 from . import compat
 from .errors import ErrorLog, ExportError
@@ -47,7 +48,7 @@ def _render(engine, depsgraph) -> None:
         log.warn(warning)
     device_name = describe_device(device)
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
-    load_kernels(device)
+    load_kernels(device, features_of(scene))
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     renderer, warning = create_renderer(scene, device, max_bounces=settings.max_bounces, seed=settings.seed)
     if warning:

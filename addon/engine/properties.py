@@ -5,6 +5,11 @@ from __future__ import annotations
 import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty
 
+FILTER_ITEMS = (
+    ("BLACKMAN_HARRIS", "Blackman-Harris", "Cycles' default pixel filter"),
+    ("BOX", "Box", "Each sample counts in its pixel only"),
+)
+
 DEVICE_ITEMS = (
     ("AUTO", "Automatic", "The first CUDA GPU if there is one, otherwise all CPU cores"),
     ("CPU", "CPU", "All CPU cores"),
@@ -29,6 +34,10 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
                       "image every time", default=0, min=0)
     device: EnumProperty(name="Device", description="Where the path tracer runs", items=DEVICE_ITEMS,
                          default="AUTO")
+    pixel_filter_type: EnumProperty(name="Pixel Filter", description="Shape of the pixel filter, as in Cycles",
+                                    items=FILTER_ITEMS, default="BLACKMAN_HARRIS")
+    filter_width: FloatProperty(name="Width", description="Pixel filter width in pixels", default=1.5,
+                                min=0.01, max=10.0, subtype="PIXEL")
 
 
 def register():

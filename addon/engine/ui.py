@@ -41,12 +41,22 @@ class RENDER_PT_warptrace_light_paths(WarptracePanel, bpy.types.Panel):
     PROPS = ("max_bounces",)
 
 
+class RENDER_PT_warptrace_film(WarptracePanel, bpy.types.Panel):
+    bl_label = "Film"
+    PROPS = ("pixel_filter_type", "filter_width")
+
+    def draw(self, context):
+        super().draw(context)
+        self.layout.prop(context.scene.render, "film_transparent", text="Transparent")
+
+
 class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
     bl_label = "Device"
     PROPS = ("device",)
 
 
-PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_device)
+PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_film,
+          RENDER_PT_warptrace_device)
 
 _made_compatible: list = []
 

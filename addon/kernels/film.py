@@ -1,4 +1,4 @@
-"""The film: per-pixel sums of radiance and of its square, accumulated in float64 on the device.
+"""The film: per-pixel sums of radiance, coverage (alpha) and radiance squared, in float64 on the device.
 
 Each pixel is owned by one kernel thread per pass and its samples are added in sample order, so the sums are
 bitwise the same however the samples were grouped into passes, and 65,536 samples and more accumulate without
@@ -17,33 +17,40 @@ class Film:
         self.width = width
         self.height = height
         self.device = device
-        self.sum = wp.zeros(width * height, dtype=wp.vec3d, device=device)
+        self.sum = wp.zeros(width * height, dtype=wp.vec4d, device=device)
         self.sum_sq = wp.zeros(width * height, dtype=wp.vec3d, device=device)
         self.bad_samples = wp.zeros(1, dtype=wp.int32, device=device)
         self.samples = 0
         """Samples taken in every pixel so far."""
 
     def _image(self, arr: wp.array) -> np.ndarray:
-        return arr.numpy().reshape(self.height, self.width, 3)
+        return arr.numpy().reshape(self.height, self.width, -1)
 
     def mean(self) -> np.ndarray:
         """(H, W, 3) float64 pixel estimates; black before the first sample."""
-        return self._image(self.sum) / max(self.samples, 1)
+        return self._image(self.sum)[..., :3] / max(self.samples, 1)
+
+    def alpha(self) -> np.ndarray:
+        """(H, W) float64 coverage: the fraction of camera rays that hit something (1 unless the film is
+        transparent)."""
+        return self._image(self.sum)[..., 3] / max(self.samples, 1)
 
     def variance_of_mean(self) -> np.ndarray:
         """(H, W, 3) float64 unbiased estimate of each pixel estimate's variance, s² / n."""
         n = self.samples
         if n < 2:
             return np.full((self.height, self.width, 3), np.inf)
-        total = self._image(self.sum)
+        total = self._image(self.sum)[..., :3]
         mean = total / n
         s2 = np.maximum(self._image(self.sum_sq) - total * mean, 0.0) / (n - 1)
         return s2 / n
 
     def rgba(self) -> np.ndarray:
-        """(H, W, 4) float32 combined pass, alpha 1, row 0 at the bottom: what the render result takes."""
-        out = np.ones((self.height, self.width, 4), np.float32)
-        out[..., :3] = self.mean()
+        """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the
+        render result takes."""
+        out = (self._image(self.sum) / max(self.samples, 1)).astype(np.float32)
+        if self.samples == 0:
+            out[..., 3] = 1.0
         return out
 
     def num_bad_samples(self) -> int:

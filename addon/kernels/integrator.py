@@ -5,13 +5,31 @@ Bounce counting: the camera ray's hit is vertex 0. ``max_bounces`` N is the larg
 reflections light may make on its way to the camera, so a closed furnace of albedo ρ and emission Le gives
 Le (1 - ρ^(N+1)) / (1 - ρ) (../shared/docs/accuracy.md). Cycles counts one fewer: its Max Bounces 0 already
 includes direct lighting, so Cycles' Max Bounces B matches warptrace's max_bounces B + 1.
+
+``trace_kernel(features)`` builds the kernel for one combination of :class:`Features`; each is compiled once
+and cached by Warp (on disk) and here (in memory).
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from .lights import pdf_emissive_triangle, sample_emissive_triangle
+from .camera import CameraParams, generate_camera_ray
+from .features import Features
+from .analytic_lights import (
+    HITTABLE,
+    SUN,
+    VISIBLE_CAMERA,
+    VISIBLE_DIFFUSE,
+    AnalyticLight,
+    emitted,
+    intersect_light,
+    pdf_light,
+    pdf_uniform_cone,
+    sample_light,
+    sun_pickup,
+)
+from .lights import pdf_emissive_triangle, sample_triangle_light
 from .offset import barycentric_point, offset_ray_origin
 from .sampling import (
     INV_PI,
@@ -20,8 +38,8 @@ from .sampling import (
     pixel_rng,
     power_heuristic,
     sample_cosine_hemisphere,
+    sample_discrete_cdf,
 )
-from .upload import CameraParams
 
 # Russian roulette starts once this many bounces are done, so that short paths, which carry most of the
 # image, never pay its variance (Cycles also waits a few bounces). A path survives with probability
@@ -29,6 +47,52 @@ from .upload import CameraParams
 # no cap below 1 is applied, which would make the variance infinite for albedo near 1 (a cap q < ρ lets the
 # reweighted throughput grow as (ρ/q)^k while paths survive as q^k).
 RR_START_BOUNCE = wp.constant(3)
+
+
+@wp.struct
+class Geometry:
+    mesh: wp.uint64
+    points: wp.array(dtype=wp.vec3)
+    indices: wp.array(dtype=wp.int32)
+    corner_normals: wp.array(dtype=wp.vec3)
+    """Three per triangle (smooth shading); a placeholder when all faces are flat."""
+    triangle_material: wp.array(dtype=wp.int32)
+
+
+@wp.struct
+class Materials:
+    albedo: wp.array(dtype=wp.vec3)
+    emission: wp.array(dtype=wp.vec3)
+
+
+@wp.struct
+class LightSet:
+    """Every emitter, and the distribution next-event estimation picks one from (lights.LightSelection)."""
+
+    cdf: wp.array(dtype=float)
+    count: int
+    """Entries of ``cdf``: the emissive triangles, then the analytic lights."""
+    triangles: wp.array(dtype=wp.int32)
+    num_triangles: int
+    triangle_pmf: wp.array(dtype=float)
+    """Per triangle of the scene: the probability that next-event estimation picks it (0: not a light)."""
+    areas: wp.array(dtype=float)
+    lights: wp.array(dtype=AnalyticLight)
+    num_lights: int
+    bvh: wp.uint64
+    """Over the lights with extent that rays can meet (camera-visible or MIS-hittable)."""
+    bvh_lights: wp.array(dtype=wp.int32)
+    suns: wp.array(dtype=wp.int32)
+    """Suns with an angle, which rays leaving the scene can look into."""
+    num_suns: int
+
+
+@wp.struct
+class FilmArrays:
+    sum: wp.array(dtype=wp.vec4d)
+    """Per pixel: sums of RGB radiance and of alpha (coverage) over its samples."""
+    sum_sq: wp.array(dtype=wp.vec3d)
+    bad_samples: wp.array(dtype=wp.int32)
 
 
 @wp.func
@@ -42,143 +106,260 @@ def finite_vec3(v: wp.vec3) -> bool:
 
 
 @wp.func
-def hit_point(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32), face: int, u: float, v: float):
+def hit_point(geo: Geometry, face: int, u: float, v: float):
     """The hit point rebuilt from barycentrics (Warp's convention: u p0 + v p1 + (1 - u - v) p2) and its
-    rounding-error bound: the error is a few ulps of the vertices, whatever the ray's length."""
-    return barycentric_point(points[indices[3 * face + 0]], points[indices[3 * face + 1]],
-                             points[indices[3 * face + 2]], u, v)
+    error bound: a few ulps of the vertices, whatever the ray's length."""
+    return barycentric_point(geo.points[geo.indices[3 * face + 0]], geo.points[geo.indices[3 * face + 1]],
+                             geo.points[geo.indices[3 * face + 2]], u, v)
 
 
-@wp.kernel
-def trace_paths(
-    mesh: wp.uint64,
-    points: wp.array(dtype=wp.vec3),
-    indices: wp.array(dtype=wp.int32),
-    triangle_material: wp.array(dtype=wp.int32),
-    albedo: wp.array(dtype=wp.vec3),
-    emission: wp.array(dtype=wp.vec3),
-    areas: wp.array(dtype=float),
-    light_triangles: wp.array(dtype=wp.int32),
-    light_cdf: wp.array(dtype=float),
-    light_pmf: wp.array(dtype=float),
-    num_lights: int,
-    world: wp.vec3,
-    cam: CameraParams,
-    width: int,
-    height: int,
-    pixel_offset: int,
-    first_sample: int,
-    num_samples: int,
-    seed: int,
-    max_bounces: int,
-    film_sum: wp.array(dtype=wp.vec3d),
-    film_sum_sq: wp.array(dtype=wp.vec3d),
-    bad_samples: wp.array(dtype=wp.int32),
-):
-    pixel = wp.tid() + pixel_offset
-    px = pixel % width
-    py = pixel // width
-    acc = film_sum[pixel]
-    acc_sq = film_sum_sq[pixel]
+@wp.func
+def shading_normal(geo: Geometry, face: int, u: float, v: float, winding_sign: float, n: wp.vec3) -> wp.vec3:
+    """The interpolated corner normal, turned to the side the ray arrived on (``winding_sign``), or the
+    geometric normal ``n`` where the two disagree about that side."""
+    ns = u * geo.corner_normals[3 * face + 0] + v * geo.corner_normals[3 * face + 1] \
+        + (1.0 - u - v) * geo.corner_normals[3 * face + 2]
+    length = wp.length(ns)
+    if length <= 0.0:
+        return n
+    ns = ns * (winding_sign / length)
+    if wp.dot(ns, n) <= 0.0:
+        return n
+    return ns
 
-    for s in range(num_samples):
-        rng = pixel_rng(seed, pixel, first_sample + s)
 
-        # Camera ray through a uniformly jittered point of the pixel (a 1-pixel box filter); row 0 is the bottom.
-        sx = (2.0 * (float(px) + wp.randf(rng)) / float(width) - 1.0) * cam.tan_half[0] + cam.shift[0]
-        sy = (2.0 * (float(py) + wp.randf(rng)) / float(height) - 1.0) * cam.tan_half[1] + cam.shift[1]
-        d_cam = sx * cam.right + sy * cam.up - cam.back
-        d_len = wp.length(d_cam)
-        direction = d_cam / d_len
-        # Clipping is by planes along the view axis, as in Cycles: start on the near plane.
-        origin = cam.position + d_cam * cam.clip_start
-        t_max = (cam.clip_end - cam.clip_start) * d_len
+@wp.func
+def add_light_hits(lights: LightSet, origin: wp.vec3, direction: wp.vec3, t_end: float, camera_ray: bool,
+                   bsdf_pdf: float) -> wp.vec3:
+    """Radiance from every light with extent that the segment (origin, direction, t < t_end) passes through:
+    lights do not block rays, so each one met adds its emission (weighted by MIS for BSDF rays) and the ray
+    goes on, as in Cycles."""
+    total = wp.vec3(0.0)
+    query = wp.bvh_query_ray(lights.bvh, origin, direction)
+    item = int(0)
+    while wp.bvh_query_next(query, item, t_end):
+        index = lights.bvh_lights[item]
+        light = lights.lights[index]
+        if camera_ray:
+            if (light.flags & VISIBLE_CAMERA) == 0:
+                continue
+        elif (light.flags & HITTABLE) == 0 or (light.flags & VISIBLE_DIFFUSE) == 0:
+            continue
+        t = intersect_light(light, origin, direction, t_end)
+        if t > 0.0:
+            le = emitted(light, origin, origin + t * direction)
+            w = float(1.0)
+            if not camera_ray:
+                w = power_heuristic(bsdf_pdf, pdf_light(light, origin, direction, t))
+            total += w * le
+    return total
 
-        radiance = wp.vec3(0.0)
-        throughput = wp.vec3(1.0)
-        bsdf_pdf = float(0.0)  # solid-angle pdf of the direction that led to the current vertex
 
-        for bounce in range(max_bounces + 1):
-            hit = wp.mesh_query_ray(mesh, origin, direction, t_max)
-            if not hit.result:
-                # The uniform world is not light-sampled: cosine sampling finds it with full weight.
-                radiance += wp.cw_mul(throughput, world)
-                break
+@wp.func
+def add_sun_pickup(lights: LightSet, direction: wp.vec3, camera_ray: bool, bsdf_pdf: float) -> wp.vec3:
+    """Radiance of the suns whose disk a ray leaving the scene looks into."""
+    total = wp.vec3(0.0)
+    for k in range(lights.num_suns):
+        light = lights.lights[lights.suns[k]]
+        if sun_pickup(light, direction) > 0.0:
+            if camera_ray:
+                if (light.flags & VISIBLE_CAMERA) != 0:
+                    total += light.radiance
+            elif (light.flags & HITTABLE) != 0 and (light.flags & VISIBLE_DIFFUSE) != 0:
+                w = power_heuristic(bsdf_pdf, light.pmf * pdf_uniform_cone(light.one_minus_cos_half))
+                total += w * light.radiance
+    return total
 
-            face = hit.face
-            mat = triangle_material[face]
-            n_geo = hit.normal
-            cos_in = wp.dot(n_geo, direction)
-            # Two-sided surfaces: shade on the side the ray arrived from.
-            n = wp.where(cos_in < 0.0, n_geo, -n_geo)
-            p, p_error = hit_point(points, indices, face, hit.u, hit.v)
 
-            le = emission[mat]
-            if max_component(le) > 0.0:
-                w = float(1.0)
-                if bounce > 0 and num_lights > 0:
-                    light_pdf = pdf_emissive_triangle(light_pmf[face], areas[face], hit.t, cos_in)
-                    w = power_heuristic(bsdf_pdf, light_pdf)
-                radiance += w * wp.cw_mul(throughput, le)
+_kernels: dict = {}
 
-            if bounce == max_bounces:
-                break
 
-            rho = albedo[mat]
-            if max_component(rho) <= 0.0:
-                break
-            p_out = offset_ray_origin(p, p_error, n)
+def trace_kernel(features: Features):
+    """The integrator kernel specialised for ``features`` (built once per combination)."""
+    if features in _kernels:
+        return _kernels[features]
+    ORTHO = features.ortho
+    DOF = features.dof
+    TRANSPARENT = features.transparent
+    SMOOTH = features.smooth_normals
+    ANALYTIC = features.analytic_lights
+    HIT_LIGHTS = features.hittable_lights
+    SUNS = features.suns
 
-            # Next-event estimation: one point on one emissive triangle, chosen by power.
-            if num_lights > 0:
-                u_sel = wp.randf(rng)
-                u1 = wp.randf(rng)
-                u2 = wp.randf(rng)
-                ls = sample_emissive_triangle(light_triangles, light_cdf, num_lights, light_pmf, areas,
-                                              indices, points, u_sel, u1, u2)
-                to_light = ls.position - p
-                dist2 = wp.dot(to_light, to_light)
-                if dist2 > 0.0:
-                    dist = wp.sqrt(dist2)
-                    wi = to_light / dist
-                    cos_surface = wp.dot(n, wi)
-                    cos_light = wp.dot(ls.normal, wi)
-                    if cos_surface > 0.0 and cos_light != 0.0 and ls.pdf_area > 0.0:
-                        light_pdf = pdf_emissive_triangle(light_pmf[ls.triangle], areas[ls.triangle], dist, cos_light)
-                        # Aim at the light point moved off the light towards us, and stop just before it.
-                        target = offset_ray_origin(ls.position, ls.error,
-                                                   wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-                        occluded = wp.mesh_query_ray_anyhit(mesh, p_out, target - p_out, 1.0)
-                        if not occluded:
-                            le_light = emission[triangle_material[ls.triangle]]
-                            w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
-                            # f cos / pdf with f = albedo / π.
-                            contrib = (w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, le_light)
-                            radiance += wp.cw_mul(throughput, contrib)
+    def trace_paths(
+        geo: Geometry,
+        mats: Materials,
+        lights: LightSet,
+        world: wp.vec3,
+        cam: CameraParams,
+        width: int,
+        height: int,
+        pixel_offset: int,
+        first_sample: int,
+        num_samples: int,
+        seed: int,
+        max_bounces: int,
+        film: FilmArrays,
+    ):
+        pixel = wp.tid() + pixel_offset
+        px = pixel % width
+        py = pixel // width
+        acc = film.sum[pixel]
+        acc_sq = film.sum_sq[pixel]
 
-            # Continue by cosine sampling: f cos / pdf = albedo exactly, so no small numbers are divided.
-            local = sample_cosine_hemisphere(wp.randf(rng), wp.randf(rng))
-            bsdf_pdf = pdf_cosine_hemisphere(local[2])
-            if bsdf_pdf <= 0.0:
-                break
-            direction = wp.normalize(basis_to_world(n, local))
-            origin = p_out
-            t_max = 1.0e30
-            throughput = wp.cw_mul(throughput, rho)
+        for s in range(num_samples):
+            rng = pixel_rng(seed, pixel, first_sample + s)
+            u_x = wp.randf(rng)
+            u_y = wp.randf(rng)
+            u_l1 = float(0.0)
+            u_l2 = float(0.0)
+            if wp.static(DOF):
+                u_l1 = wp.randf(rng)
+                u_l2 = wp.randf(rng)
+            ray = generate_camera_ray(cam, px, py, width, height, u_x, u_y, u_l1, u_l2, wp.static(ORTHO),
+                                      wp.static(DOF))
+            origin = ray.origin
+            direction = ray.direction
+            t_max = ray.t_max
 
-            if bounce + 1 >= RR_START_BOUNCE:
-                survive = wp.min(max_component(throughput), 1.0)
-                if wp.randf(rng) >= survive:
+            radiance = wp.vec3(0.0)
+            alpha = float(1.0)
+            throughput = wp.vec3(1.0)
+            bsdf_pdf = float(0.0)  # solid-angle pdf of the direction that led to the current vertex
+
+            for bounce in range(max_bounces + 1):
+                hit = wp.mesh_query_ray(geo.mesh, origin, direction, t_max)
+                if wp.static(HIT_LIGHTS):
+                    t_end = wp.where(hit.result, hit.t, t_max)
+                    radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, t_end, bounce == 0,
+                                                                     bsdf_pdf))
+                if not hit.result:
+                    if wp.static(TRANSPARENT):
+                        if bounce == 0:
+                            # Transparent film: the world is hidden from camera rays (it still lights).
+                            alpha = 0.0
+                            break
+                    # The uniform world is not light-sampled: cosine sampling finds it with full weight.
+                    radiance += wp.cw_mul(throughput, world)
+                    if wp.static(SUNS):
+                        radiance += wp.cw_mul(throughput, add_sun_pickup(lights, direction, bounce == 0, bsdf_pdf))
                     break
-                throughput = throughput / survive
 
-        if finite_vec3(radiance):
-            r = wp.vec3d(wp.float64(radiance[0]), wp.float64(radiance[1]), wp.float64(radiance[2]))
-            acc = acc + r
-            acc_sq = acc_sq + wp.cw_mul(r, r)
-        else:
-            # A non-finite sample counts as black (the pixel stays finite) and is counted for the report.
-            wp.atomic_add(bad_samples, 0, 1)
+                face = hit.face
+                mat = geo.triangle_material[face]
+                cos_in = wp.dot(hit.normal, direction)
+                winding_sign = wp.where(cos_in < 0.0, 1.0, -1.0)
+                # Two-sided surfaces: shade on the side the ray arrived from.
+                n = hit.normal * winding_sign
+                ns = n
+                if wp.static(SMOOTH):
+                    ns = shading_normal(geo, face, hit.u, hit.v, winding_sign, n)
+                p, p_error = hit_point(geo, face, hit.u, hit.v)
 
-    film_sum[pixel] = acc
-    film_sum_sq[pixel] = acc_sq
+                le = mats.emission[mat]
+                if max_component(le) > 0.0:
+                    w = float(1.0)
+                    if bounce > 0 and lights.triangle_pmf[face] > 0.0:
+                        light_pdf = pdf_emissive_triangle(lights.triangle_pmf[face], lights.areas[face], hit.t,
+                                                          cos_in)
+                        w = power_heuristic(bsdf_pdf, light_pdf)
+                    radiance += w * wp.cw_mul(throughput, le)
+
+                if bounce == max_bounces:
+                    break
+
+                rho = mats.albedo[mat]
+                if max_component(rho) <= 0.0:
+                    break
+                p_out = offset_ray_origin(p, p_error, n)
+
+                # Next-event estimation: one light, chosen by power among all emitters, one point on it.
+                if lights.count > 0:
+                    u_sel = wp.randf(rng)
+                    u1 = wp.randf(rng)
+                    u2 = wp.randf(rng)
+                    entry = sample_discrete_cdf(lights.cdf, lights.count, u_sel)
+                    if entry < lights.num_triangles:
+                        tri = lights.triangles[entry]
+                        ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points,
+                                                   u1, u2)
+                        to_light = ls.position - p
+                        dist2 = wp.dot(to_light, to_light)
+                        if dist2 > 0.0:
+                            dist = wp.sqrt(dist2)
+                            wi = to_light / dist
+                            # Above the surface as it is (geometric) and as it is shaded.
+                            cos_surface = wp.dot(ns, wi)
+                            cos_light = wp.dot(ls.normal, wi)
+                            if cos_surface > 0.0 and wp.dot(n, wi) > 0.0 and cos_light != 0.0 and ls.pdf_area > 0.0:
+                                light_pdf = pdf_emissive_triangle(lights.triangle_pmf[tri], lights.areas[tri], dist,
+                                                                  cos_light)
+                                # Aim at the light point moved off the light towards us, and stop just before it.
+                                target = offset_ray_origin(ls.position, ls.error,
+                                                           wp.where(cos_light < 0.0, ls.normal, -ls.normal))
+                                if not wp.mesh_query_ray_anyhit(geo.mesh, p_out, target - p_out, 1.0):
+                                    le_light = mats.emission[geo.triangle_material[tri]]
+                                    w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
+                                    # f cos / pdf with f = albedo / π.
+                                    contrib = (w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, le_light)
+                                    radiance += wp.cw_mul(throughput, contrib)
+                    elif wp.static(ANALYTIC):
+                        alight = lights.lights[entry - lights.num_triangles]
+                        als = sample_light(alight, p, u1, u2)
+                        if als.valid != 0:
+                            cos_surface = wp.dot(ns, als.direction)
+                            if cos_surface > 0.0 and wp.dot(n, als.direction) > 0.0:
+                                occluded = bool(False)
+                                if alight.kind == SUN:
+                                    occluded = wp.mesh_query_ray_anyhit(geo.mesh, p_out, als.direction, 1.0e30)
+                                else:
+                                    target = offset_ray_origin(als.position, als.error, als.normal)
+                                    occluded = wp.mesh_query_ray_anyhit(geo.mesh, p_out, target - p_out, 1.0)
+                                if not occluded:
+                                    weight = cos_surface * INV_PI / alight.pmf
+                                    if als.pdf > 0.0:
+                                        # A light with extent: MIS against BSDF rays that could hit it.
+                                        w = float(1.0)
+                                        if (alight.flags & HITTABLE) != 0:
+                                            w = power_heuristic(alight.pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
+                                        weight = weight * w / als.pdf
+                                    radiance += wp.cw_mul(throughput, weight * wp.cw_mul(rho, als.radiance))
+
+                # Continue by cosine sampling about the shading normal: f cos / pdf = albedo exactly.
+                local = sample_cosine_hemisphere(wp.randf(rng), wp.randf(rng))
+                bsdf_pdf = pdf_cosine_hemisphere(local[2])
+                if bsdf_pdf <= 0.0:
+                    break
+                direction = wp.normalize(basis_to_world(ns, local))
+                if wp.static(SMOOTH):
+                    # Below the geometric surface the ray would pass through it: the sample is void, as in
+                    # Cycles, never a leak.
+                    if wp.dot(direction, n) <= 0.0:
+                        break
+                origin = p_out
+                t_max = 1.0e30
+                throughput = wp.cw_mul(throughput, rho)
+
+                if bounce + 1 >= RR_START_BOUNCE:
+                    survive = wp.min(max_component(throughput), 1.0)
+                    if wp.randf(rng) >= survive:
+                        break
+                    throughput = throughput / survive
+
+            if finite_vec3(radiance):
+                r = wp.vec3d(wp.float64(radiance[0]), wp.float64(radiance[1]), wp.float64(radiance[2]))
+                acc = acc + wp.vec4d(r[0], r[1], r[2], wp.float64(alpha))
+                acc_sq = acc_sq + wp.cw_mul(r, r)
+            else:
+                # A non-finite sample counts as black (the pixel stays finite) and is counted for the report.
+                wp.atomic_add(film.bad_samples, 0, 1)
+                acc = acc + wp.vec4d(wp.float64(0.0), wp.float64(0.0), wp.float64(0.0), wp.float64(alpha))
+
+        film.sum[pixel] = acc
+        film.sum_sq[pixel] = acc_sq
+
+    name = "trace_paths_" + ("_".join(k for k, v in vars(features).items() if v) or "base")
+    # No backward pass: nothing differentiates the renderer, and it halves the compile time.
+    kernel = wp.kernel(trace_paths, name=name, enable_backward=False, module="unique")
+    _kernels[features] = kernel
+    return kernel

@@ -1,8 +1,10 @@
-"""Emissive triangles as lights: choose one by power, then a uniform point on it.
+"""Choosing a light, and emissive triangles as lights.
 
-``build_light_distribution`` runs once on the host (numpy); ``sample_emissive_triangle`` and
-``pdf_emissive_triangle`` run in the integrator and are twins: the pdf that MIS uses when a BSDF-sampled ray
-hits an emitter is the density with which next-event estimation would have produced that point.
+Next-event estimation picks one light per shading point from a single distribution over every emitter of
+the scene, emissive triangles and Blender's light objects alike, by power (``build_light_selection``, on the
+host). Then, for a triangle, a uniform point on it: ``sample_triangle_light`` and ``pdf_emissive_triangle``
+are twins: the pdf that MIS uses when a BSDF-sampled ray hits an emitter is the density with which next-event
+estimation would have produced that point.
 """
 
 from __future__ import annotations
@@ -13,78 +15,81 @@ import numpy as np
 import warp as wp
 
 from .offset import barycentric_point
-from .sampling import sample_discrete_cdf, sample_triangle_uniform
+from .sampling import sample_triangle_uniform
 
 # Rec. 709 luminance weights: what "power" means for choosing among coloured lights.
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 @dataclass
-class LightDistribution:
-    """Which triangles emit, and with what probability next-event estimation picks each."""
+class LightSelection:
+    """The distribution next-event estimation draws a light from: entries [0, T_e) are the emissive
+    triangles ``triangles``, entries [T_e, T_e + K) the analytic lights in order."""
 
     triangles: np.ndarray
-    """(L,) int32 indices of the emissive triangles."""
+    """(T_e,) int32 indices of the emissive triangles."""
     cdf: np.ndarray
-    """(L,) float32 inclusive cumulative probabilities, ending at exactly 1."""
-    pmf: np.ndarray
+    """(T_e + K,) float32 inclusive cumulative probabilities, ending at exactly 1 (a placeholder [1] if empty)."""
+    triangle_pmf: np.ndarray
     """(T,) float32 probability of picking each triangle of the scene (0 for non-emitters)."""
+    analytic_pmf: np.ndarray
+    """(K,) float32 probability of picking each analytic light."""
     total_power: float
 
+    @property
+    def count(self) -> int:
+        return len(self.triangles) + len(self.analytic_pmf)
 
-def build_light_distribution(emission: np.ndarray, areas: np.ndarray) -> LightDistribution:
-    """Power of a two-sided Lambertian emitter is 2 π A L; the factor 2π is common, so A · luminance(L)."""
-    power = areas.astype(np.float64) * np.maximum(emission.astype(np.float64) @ LUMINANCE, 0.0)
-    emitters = np.flatnonzero(power > 0).astype(np.int32)
-    pmf = np.zeros(len(areas), np.float32)
-    if len(emitters) == 0:
-        return LightDistribution(emitters, np.ones(1, np.float32), pmf, 0.0)
-    p = power[emitters]
-    total = p.sum()
-    cdf = np.cumsum(p) / total
+
+def triangle_powers(emission: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """Power of a two-sided Lambertian emitter: 2 π A L (luminance)."""
+    return 2 * np.pi * areas.astype(np.float64) * np.maximum(emission.astype(np.float64) @ LUMINANCE, 0.0)
+
+
+def build_light_selection(emission: np.ndarray, areas: np.ndarray,
+                          analytic_power: np.ndarray | None = None) -> LightSelection:
+    """``emission`` and ``areas`` per triangle; ``analytic_power`` per light object (0: never picked)."""
+    tri_power = triangle_powers(emission, areas)
+    emitters = np.flatnonzero(tri_power > 0).astype(np.int32)
+    analytic = np.zeros(0) if analytic_power is None else np.maximum(np.asarray(analytic_power, np.float64), 0)
+    power = np.concatenate([tri_power[emitters], analytic])
+    total = power.sum()
+    tri_pmf = np.zeros(len(areas), np.float32)
+    if total <= 0:
+        return LightSelection(emitters, np.ones(1, np.float32), tri_pmf, np.zeros(len(analytic), np.float32), 0.0)
+    cdf = np.cumsum(power) / total
     cdf[-1] = 1.0
-    pmf[emitters] = (p / total).astype(np.float32)
-    return LightDistribution(emitters, cdf.astype(np.float32), pmf, float(total * 2 * np.pi))
+    tri_pmf[emitters] = (tri_power[emitters] / total).astype(np.float32)
+    return LightSelection(emitters, cdf.astype(np.float32), tri_pmf, (analytic / total).astype(np.float32),
+                          float(total))
 
 
 @wp.struct
-class LightSample:
-    triangle: int
+class TriangleLightSample:
     position: wp.vec3
     error: float
     """Bound on how far ``position`` may be off its surface (for the shadow ray's end point offset)."""
     normal: wp.vec3
-    """Unit geometric normal of the chosen triangle (by winding; emission is two-sided)."""
+    """Unit geometric normal of the triangle (by winding; emission is two-sided)."""
     pdf_area: float
     """Probability density of ``position`` per unit area: pmf(triangle) / area(triangle)."""
 
 
 @wp.func
-def sample_emissive_triangle(
-    light_triangles: wp.array(dtype=wp.int32),
-    light_cdf: wp.array(dtype=float),
-    num_lights: int,
-    pmf: wp.array(dtype=float),
-    areas: wp.array(dtype=float),
-    indices: wp.array(dtype=wp.int32),
-    points: wp.array(dtype=wp.vec3),
-    u_select: float,
-    u1: float,
-    u2: float,
-) -> LightSample:
-    k = sample_discrete_cdf(light_cdf, num_lights, u_select)
-    tri = light_triangles[k]
+def sample_triangle_light(tri: int, pmf: wp.array(dtype=float), areas: wp.array(dtype=float),
+                          indices: wp.array(dtype=wp.int32), points: wp.array(dtype=wp.vec3), u1: float,
+                          u2: float) -> TriangleLightSample:
+    """A uniform point on emissive triangle ``tri`` (already chosen with probability pmf[tri])."""
     p0 = points[indices[3 * tri + 0]]
     p1 = points[indices[3 * tri + 1]]
     p2 = points[indices[3 * tri + 2]]
     b = sample_triangle_uniform(u1, u2)
-    s = LightSample()
-    s.triangle = tri
+    s = TriangleLightSample()
     position, error = barycentric_point(p0, p1, p2, b[0], b[1])
     s.position = position
     s.error = error
-    # The area comes from the host's float64 computation, the same number pdf_emissive_triangle uses.
     s.normal = wp.normalize(wp.cross(p1 - p0, p2 - p0))
+    # The area comes from the host's float64 computation, the same number pdf_emissive_triangle uses.
     s.pdf_area = pmf[tri] / areas[tri]
     return s
 

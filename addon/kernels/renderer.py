@@ -15,7 +15,8 @@ import warp as wp
 
 from .device import cpu_threads, init_warp
 from .film import Film
-from .integrator import trace_paths
+from .features import Features, features_of
+from .integrator import FilmArrays, trace_kernel
 from .scene import Scene
 from .upload import upload_scene
 from .validate import sanitize_scene
@@ -23,11 +24,11 @@ from .validate import sanitize_scene
 SLICES_PER_THREAD = 4
 
 
-def load_kernels(device: str) -> None:
-    """Compile the integrator for ``device``, or load it from Warp's kernel cache (seconds the first time,
-    milliseconds after), before any thread launches it, so that none waits on another."""
+def load_kernels(device: str, features: Features | None = None) -> None:
+    """Compile the integrator for ``device`` and ``features``, or load it from Warp's kernel cache (seconds the
+    first time, milliseconds after), before any thread launches it, so that none waits on another."""
     init_warp()
-    wp.load_module(trace_paths.module, device=device)
+    wp.load_module(trace_kernel(features or Features()).module, device=device)
 
 
 class Renderer:
@@ -41,25 +42,29 @@ class Renderer:
         self.max_bounces = max(0, int(max_bounces))
         self.seed = int(seed)
         self.gpu = wp.get_device(device).is_cuda
+        self.features = features_of(self.scene)
+        self.kernel = trace_kernel(self.features)
         self.dscene = upload_scene(self.scene, device)
         self.film = Film(self.scene.width, self.scene.height, device)
+        self._film_arrays = FilmArrays()
+        self._film_arrays.sum = self.film.sum
+        self._film_arrays.sum_sq = self.film.sum_sq
+        self._film_arrays.bad_samples = self.film.bad_samples
         n_pixels = self.scene.width * self.scene.height
         self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
         n_slices = 1 if self.threads == 1 else min(n_pixels, self.threads * SLICES_PER_THREAD)
         bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
         self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self._pool = ThreadPoolExecutor(self.threads) if len(self._slices) > 1 else None
-        load_kernels(device)
+        load_kernels(device, self.features)
 
     def _launch(self, pixel_offset: int, count: int, first_sample: int, num_samples: int) -> None:
         d = self.dscene
         wp.launch(
-            trace_paths,
+            self.kernel,
             dim=count,
-            inputs=[d.mesh.id, d.points, d.indices, d.triangle_material, d.albedo, d.emission, d.areas,
-                    d.light_triangles, d.light_cdf, d.light_pmf, d.num_lights, d.world, d.camera,
-                    d.width, d.height, pixel_offset, first_sample, num_samples, self.seed, self.max_bounces,
-                    self.film.sum, self.film.sum_sq, self.film.bad_samples],
+            inputs=[d.geometry, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
+                    pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays],
             device=self.device,
         )
 

@@ -44,6 +44,24 @@ def basis_to_world(n: wp.vec3, local: wp.vec3) -> wp.vec3:
 
 
 @wp.func
+def sample_concentric_disk(u1: float, u2: float) -> wp.vec2:
+    """Shirley and Chiu's low-distortion map of the square to the unit disk (PBRT 4th ed. A.5.1)."""
+    a = 2.0 * u1 - 1.0
+    b = 2.0 * u2 - 1.0
+    if a == 0.0 and b == 0.0:
+        return wp.vec2(0.0, 0.0)
+    r = float(0.0)
+    theta = float(0.0)
+    if wp.abs(a) > wp.abs(b):
+        r = a
+        theta = 0.7853981633974483 * (b / a)
+    else:
+        r = b
+        theta = 1.5707963267948966 - 0.7853981633974483 * (a / b)
+    return wp.vec2(r * wp.cos(theta), r * wp.sin(theta))
+
+
+@wp.func
 def sample_triangle_uniform(u1: float, u2: float) -> wp.vec2:
     """Uniform barycentrics (b0, b1) on a triangle; the point is b0 p0 + b1 p1 + (1 - b0 - b1) p2.
     (Shirley and Chiu's square-to-triangle warp; PBRT 4th ed. 6.5.4 names the density.)"""

@@ -8,9 +8,9 @@ Conventions
 - Positions are float32 and *relative to* ``origin`` (float64, world space): the exporter subtracts the camera
   position in float64 before the cast, so that a scene far from the world origin keeps its precision where the
   camera looks (the usual cure for far-from-origin acne, ../shared/docs/accuracy.md).
-- The camera looks along its local -Z with +Y up (Blender's convention). Its view plane at distance 1 spans
-  ``[-tan_half_x, tan_half_x] + shift_x`` by ``[-tan_half_y, tan_half_y] + shift_y``, as Cycles computes it from
-  lens, sensor fit and shift.
+- The camera looks along its local -Z with +Y up (Blender's convention). Its view plane (at distance 1 for a
+  perspective camera, the plane itself for an orthographic one) spans ``[-half_x, half_x] + shift_x`` by
+  ``[-half_y, half_y] + shift_y``, as Cycles computes it from lens or ortho scale, sensor fit and shift.
 - Images are ``(height, width, channels)`` with row 0 at the *bottom*, as Blender's render result stores them.
 - Radiance is scene-linear RGB. ``material_emission`` is the emitted radiance (Cycles' emission strength is the
   radiance itself); ``material_albedo`` is the Lambertian reflectance in [0, 1].
@@ -29,18 +29,74 @@ DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
 
 @dataclass
 class Camera:
-    """A pinhole (perspective) camera, already converted to Cycles' view-plane conventions."""
+    """A perspective or orthographic camera, already converted to Cycles' view-plane conventions."""
 
     to_world: np.ndarray = field(default_factory=lambda: np.eye(4))
     """(4, 4) float64: camera-to-world rotation and translation, no scale, translation relative to ``origin``."""
-    tan_half_x: float = 0.5
-    tan_half_y: float = 0.5
+    projection: str = "PERSP"
+    """'PERSP' or 'ORTHO'."""
+    half_x: float = 0.5
+    """Half width of the view plane: at distance 1 for PERSP (a tangent), in scene units for ORTHO."""
+    half_y: float = 0.5
     shift_x: float = 0.0
-    """View-plane offset at distance 1 (Cycles' shift times the fitted extent)."""
+    """View-plane offset in the same units (Cycles' shift times the fitted extent)."""
     shift_y: float = 0.0
     clip_start: float = 1e-3
     """Distance of the near clipping *plane* along the view axis (Cycles clips by planes, not spheres)."""
     clip_end: float = 1e6
+    aperture_radius: float = 0.0
+    """Thin-lens aperture radius in scene units (0: pinhole, no depth of field)."""
+    focus_distance: float = 10.0
+    """Distance of the plane in focus along the view axis."""
+
+
+@dataclass
+class Film:
+    """How samples become pixels."""
+
+    filter_type: str = "BOX"
+    """'BOX' or 'BLACKMAN_HARRIS', sampled by filter importance sampling as Cycles does."""
+    filter_width: float = 1.0
+    """Filter width in pixels."""
+    transparent: bool = False
+    """Alpha is the coverage of camera rays; the world is hidden from camera rays (it still lights the scene)."""
+
+
+LIGHT_KINDS = {"POINT": 0, "SPOT": 1, "SUN": 2, "AREA_RECT": 3, "AREA_ELLIPSE": 4}
+
+
+def _zeros(*shape, dtype=np.float32):
+    return lambda: np.zeros(shape, dtype)
+
+
+@dataclass
+class Lights:
+    """Blender's light objects in Cycles' conventions (see analytic_lights.py): K lights, one row each.
+    Positions are relative to the scene's ``origin``, like the vertices."""
+
+    kind: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(K,) LIGHT_KINDS value."""
+    flags: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(K,) bit 1: visible to the camera; 2: hit by BSDF rays (MIS); 4: lights diffuse surfaces."""
+    soft_falloff: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    position: np.ndarray = field(default_factory=_zeros(0, 3))
+    direction: np.ndarray = field(default_factory=_zeros(0, 3))
+    """(K, 3) unit direction the light travels (spot axis, area normal, sun rays)."""
+    axis_u: np.ndarray = field(default_factory=_zeros(0, 3))
+    axis_v: np.ndarray = field(default_factory=_zeros(0, 3))
+    spot_rows: np.ndarray = field(default_factory=_zeros(0, 3, 3))
+    """(K, 3, 3) world-to-light rotation and scale (rows), for the spot's elliptic cone."""
+    radiance: np.ndarray = field(default_factory=_zeros(0, 3))
+    """(K, 3) radiance; intensity for r = 0 point and spot lights; irradiance for a sun of angle 0."""
+    radius: np.ndarray = field(default_factory=_zeros(0))
+    cos_half: np.ndarray = field(default_factory=_zeros(0))
+    one_minus_cos_half: np.ndarray = field(default_factory=_zeros(0))
+    spot_smooth: np.ndarray = field(default_factory=_zeros(0))
+    area: np.ndarray = field(default_factory=_zeros(0))
+    names: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.kind)
 
 
 @dataclass
@@ -60,6 +116,11 @@ class Scene:
     """(M, 3) float32 Lambertian albedo."""
     material_emission: np.ndarray
     """(M, 3) float32 emitted radiance (two-sided, as mesh emission in Cycles)."""
+    film: Film = field(default_factory=Film)
+    lights: Lights = field(default_factory=Lights)
+    corner_normals: np.ndarray | None = None
+    """(T, 3, 3) float32 shading normal at each triangle corner (smooth shading, custom normals), or None: all
+    faces flat. Flat faces in a scene that has smooth ones carry their face normal at every corner."""
     world_radiance: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
     """(3,) float32 radiance of the uniform background."""
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -81,6 +142,8 @@ class Scene:
             self.triangle_object = np.zeros(len(self.triangles), np.int32)
         self.triangle_object = np.ascontiguousarray(self.triangle_object, np.int32).reshape(-1)
         self.camera.to_world = np.asarray(self.camera.to_world, np.float64).reshape(4, 4)
+        if self.corner_normals is not None:
+            self.corner_normals = np.ascontiguousarray(self.corner_normals, np.float32).reshape(-1, 3, 3)
 
     @property
     def num_triangles(self) -> int:
@@ -88,26 +151,37 @@ class Scene:
 
     def save_npz(self, path) -> None:
         """Write the scene to ``path`` (``.npz``), loadable by :meth:`load_npz` without Blender."""
-        cam = dataclasses.asdict(self.camera)
-        arrays = {f"camera_{k}": np.asarray(v) for k, v in cam.items()}
+        arrays = {}
         for f in dataclasses.fields(self):
-            if f.name == "camera":
-                continue
-            arrays[f.name] = np.asarray(getattr(self, f.name))
+            value = getattr(self, f.name)
+            if f.name in _NESTED:
+                arrays.update({f"{f.name}_{k}": np.asarray(v) for k, v in dataclasses.asdict(value).items()})
+            elif value is not None:
+                arrays[f.name] = np.asarray(value)
         np.savez_compressed(path, **arrays)
 
     @classmethod
     def load_npz(cls, path) -> "Scene":
         with np.load(path, allow_pickle=False) as data:
-            cam_fields = {f.name for f in dataclasses.fields(Camera)}
-            cam = Camera(**{k: _scalar(data[f"camera_{k}"]) for k in cam_fields})
-            kwargs = {f.name: data[f.name] for f in dataclasses.fields(cls) if f.name != "camera"}
+            kwargs = {}
+            for name, kind in _NESTED.items():
+                kwargs[name] = kind(**{f.name: _scalar(data[f"{name}_{f.name}"])
+                                       for f in dataclasses.fields(kind) if f"{name}_{f.name}" in data})
+            for f in dataclasses.fields(cls):
+                if f.name not in _NESTED and f.name in data:
+                    kwargs[f.name] = data[f.name]
         for k in ("width", "height"):
             kwargs[k] = int(kwargs[k])
         for k in ("object_names", "material_names"):
-            kwargs[k] = [str(s) for s in kwargs[k]]
-        return cls(camera=cam, **kwargs)
+            kwargs[k] = [str(s) for s in kwargs.get(k, [])]
+        kwargs["lights"].names = [str(s) for s in kwargs["lights"].names]
+        return cls(**kwargs)
+
+
+_NESTED = {"camera": Camera, "film": Film, "lights": Lights}
 
 
 def _scalar(a: np.ndarray):
-    return float(a) if a.ndim == 0 else a
+    if a.ndim:
+        return a
+    return a.item()

@@ -7,60 +7,32 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from .camera import CameraParams, camera_params
 from .device import init_warp
-from .lights import LightDistribution, build_light_distribution
+from .analytic_lights import VISIBLE_DIFFUSE, AnalyticLight
+from .features import hittable_with_extent, meetable_suns
+from .integrator import Geometry, LightSet, Materials
+from .lights import LUMINANCE, LightSelection, build_light_selection
+from .scene import LIGHT_KINDS, Lights
 from .scene import Scene
 from .validate import triangle_areas
 
 
-@wp.struct
-class CameraParams:
-    """The camera as the integrator reads it (see :class:`scene.Camera` for the conventions)."""
-
-    position: wp.vec3
-    right: wp.vec3
-    up: wp.vec3
-    back: wp.vec3
-    """Camera +Z in world space; the camera looks along -back."""
-    tan_half: wp.vec2
-    shift: wp.vec2
-    clip_start: float
-    clip_end: float
-
-
-def camera_params(scene: Scene) -> CameraParams:
-    cam = scene.camera
-    m = np.asarray(cam.to_world, np.float64)
-    c = CameraParams()
-    c.position = wp.vec3(*m[:3, 3].astype(np.float32))
-    c.right, c.up, c.back = (wp.vec3(*(m[:3, i] / np.linalg.norm(m[:3, i])).astype(np.float32)) for i in range(3))
-    c.tan_half = wp.vec2(cam.tan_half_x, cam.tan_half_y)
-    c.shift = wp.vec2(cam.shift_x, cam.shift_y)
-    c.clip_start = float(max(cam.clip_start, 0.0))
-    c.clip_end = float(max(cam.clip_end, c.clip_start))
-    return c
-
-
 @dataclass
 class DeviceScene:
-    """A sanitized scene resident on ``device``: geometry, BVH, materials, lights, world and camera."""
+    """A sanitized scene resident on ``device``: geometry with its BVH, materials, lights, world and camera,
+    in the structs the integrator takes."""
 
     device: str
     width: int
     height: int
     num_triangles: int
     mesh: wp.Mesh
-    points: wp.array
-    indices: wp.array
-    triangle_material: wp.array
-    albedo: wp.array
-    emission: wp.array
-    areas: wp.array
-    light_triangles: wp.array
-    light_cdf: wp.array
-    light_pmf: wp.array
-    num_lights: int
-    lights: LightDistribution
+    geometry: Geometry
+    materials: Materials
+    light_set: LightSet
+    selection: LightSelection
+    light_bvh: wp.Bvh
     world: wp.vec3
     camera: CameraParams
 
@@ -71,7 +43,7 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     tris = np.ascontiguousarray(scene.triangles, np.int32)
     areas = triangle_areas(scene.vertices, tris).astype(np.float32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
-    lights = build_light_distribution(emission_per_triangle, areas)
+    selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene))
     # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
     # gets one of zero area, which the watertight test never hits (its determinant is 0).
     verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)
@@ -84,23 +56,107 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     points = wp.array(verts, dtype=wp.vec3, device=device)
     indices = wp.array(flat, dtype=wp.int32, device=device)
     mesh = wp.Mesh(points=points, indices=indices)
+
+    geo = Geometry()
+    geo.mesh = mesh.id
+    geo.points = points
+    geo.indices = indices
+    normals = scene.corner_normals if scene.corner_normals is not None and len(tris) else np.zeros((1, 3, 3))
+    geo.corner_normals = arr(np.asarray(normals, np.float32).reshape(-1, 3), wp.vec3)
+    geo.triangle_material = arr(scene.triangle_material, wp.int32)
+
+    mats = Materials()
+    mats.albedo = arr(scene.material_albedo, wp.vec3)
+    mats.emission = arr(scene.material_emission, wp.vec3)
+
+    ls = LightSet()
+    ls.cdf = arr(selection.cdf, wp.float32)
+    ls.count = selection.count
+    ls.triangles = arr(selection.triangles, wp.int32)
+    ls.num_triangles = len(selection.triangles)
+    ls.triangle_pmf = arr(selection.triangle_pmf, wp.float32)
+    ls.areas = arr(areas, wp.float32)
+    structs = analytic_structs(scene.lights, selection.analytic_pmf)
+    ls.lights = wp.array(structs or [AnalyticLight()], dtype=AnalyticLight, device=device)
+    ls.num_lights = len(structs)
+    meetable = np.flatnonzero(hittable_with_extent(scene)).astype(np.int32)
+    lowers, uppers = light_bounds(scene.lights, meetable)
+    bvh = wp.Bvh(wp.array(lowers, dtype=wp.vec3, device=device), wp.array(uppers, dtype=wp.vec3, device=device))
+    ls.bvh = bvh.id
+    ls.bvh_lights = arr(meetable, wp.int32)
+    suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
+    ls.suns = arr(suns, wp.int32)
+    ls.num_suns = len(suns)
+
     return DeviceScene(
         device=device,
         width=scene.width,
         height=scene.height,
         num_triangles=len(tris),
         mesh=mesh,
-        points=points,
-        indices=indices,
-        triangle_material=arr(scene.triangle_material, wp.int32),
-        albedo=arr(scene.material_albedo, wp.vec3),
-        emission=arr(scene.material_emission, wp.vec3),
-        areas=arr(areas, wp.float32),
-        light_triangles=arr(lights.triangles, wp.int32),
-        light_cdf=arr(lights.cdf, wp.float32),
-        light_pmf=arr(lights.pmf, wp.float32),
-        num_lights=len(lights.triangles),
-        lights=lights,
+        geometry=geo,
+        materials=mats,
+        light_set=ls,
+        selection=selection,
+        light_bvh=bvh,
         world=wp.vec3(*scene.world_radiance),
-        camera=camera_params(scene),
+        camera=camera_params(scene.camera, scene.film, device),
     )
+
+
+def scene_radius(scene: Scene) -> float:
+    """Radius of a sphere around everything: what a sun's irradiance falls on, for its power."""
+    pts = [scene.vertices.reshape(-1, 3), scene.lights.position.reshape(-1, 3)]
+    pts = np.concatenate([p for p in pts if len(p)]) if any(len(p) for p in pts) else np.zeros((1, 3))
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
+
+
+def analytic_powers(scene: Scene) -> np.ndarray:
+    """Power of each light object, the weight next-event estimation picks it with (0 if it lights no diffuse
+    surface). Spot lights count the cone's share of the sphere; suns their irradiance over the scene."""
+    L = scene.lights
+    if len(L) == 0:
+        return np.zeros(0)
+    lum = np.maximum(L.radiance.astype(np.float64) @ LUMINANCE, 0.0)
+    r = L.radius.astype(np.float64)
+    kind = L.kind
+    power = np.zeros(len(L))
+    point_like = (kind == LIGHT_KINDS["POINT"]) | (kind == LIGHT_KINDS["SPOT"])
+    power = np.where(point_like & (r > 0), lum * 4 * np.pi**2 * r**2, power)
+    power = np.where(point_like & (r <= 0), lum * 4 * np.pi, power)
+    cone = np.clip((1.0 - L.cos_half.astype(np.float64)) / 2.0, 1e-3, 1.0)
+    power = np.where(kind == LIGHT_KINDS["SPOT"], power * cone, power)
+    omc = L.one_minus_cos_half.astype(np.float64)
+    irradiance = np.where(omc > 0, lum * np.pi * omc * (2 - omc), lum)
+    power = np.where(kind == LIGHT_KINDS["SUN"], irradiance * np.pi * scene_radius(scene) ** 2, power)
+    area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
+    power = np.where(area, lum * np.pi * L.area.astype(np.float64), power)
+    return np.where((L.flags & VISIBLE_DIFFUSE) != 0, power, 0.0)
+
+
+def analytic_structs(L: Lights, pmf: np.ndarray) -> list:
+    out = []
+    for i in range(len(L)):
+        s = AnalyticLight()
+        s.kind, s.flags, s.soft_falloff = int(L.kind[i]), int(L.flags[i]), int(L.soft_falloff[i])
+        s.position, s.direction = wp.vec3(*L.position[i]), wp.vec3(*L.direction[i])
+        s.axis_u, s.axis_v = wp.vec3(*L.axis_u[i]), wp.vec3(*L.axis_v[i])
+        s.spot_x, s.spot_y, s.spot_z = (wp.vec3(*L.spot_rows[i][k]) for k in range(3))
+        s.radiance = wp.vec3(*L.radiance[i])
+        s.radius, s.cos_half = float(L.radius[i]), float(L.cos_half[i])
+        s.one_minus_cos_half, s.spot_smooth = float(L.one_minus_cos_half[i]), float(L.spot_smooth[i])
+        s.area, s.pmf = float(L.area[i]), float(pmf[i])
+        out.append(s)
+    return out
+
+
+def light_bounds(L: Lights, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned boxes of the lights ``indices`` for the light BVH (one far-away empty box if none)."""
+    if len(indices) == 0:
+        far = np.full((1, 3), 1e30, np.float32)
+        return far, far
+    c = L.position[indices].astype(np.float64)
+    ext = np.abs(L.axis_u[indices]) + np.abs(L.axis_v[indices]) + L.radius[indices, None]
+    pad = 1e-6 * (np.abs(c).max(axis=1, keepdims=True) + ext.max(axis=1, keepdims=True))
+    return (c - ext - pad).astype(np.float32), (c + ext + pad).astype(np.float32)

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from .scene import Scene
+from .scene import LIGHT_KINDS, Lights, Scene
 
 
 def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -97,8 +97,18 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
     if scene.width < 1 or scene.height < 1:
         raise ValueError(f"image size {scene.width} x {scene.height} has no pixels")
 
+    normals = scene.corner_normals
+    if normals is not None:
+        # A non-finite normal becomes 0, which the integrator replaces by the geometric normal.
+        normals = np.nan_to_num(normals[keep], nan=0.0, posinf=0.0, neginf=0.0)
+
+    lights, light_warnings = sanitize_lights(scene.lights)
+    warnings += light_warnings
+
     cleaned = dataclasses.replace(
         scene,
+        lights=lights,
+        corner_normals=normals,
         triangles=tri[keep],
         triangle_material=mat[keep],
         triangle_object=scene.triangle_object[keep],
@@ -107,3 +117,26 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
         world_radiance=world.astype(np.float32),
     )
     return cleaned, warnings
+
+
+def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
+    """Drop lights that cannot light anything: non-finite placement, zero area, no emission."""
+    warnings: list[str] = []
+    if len(lights) == 0:
+        return lights, warnings
+    finite = np.all(np.isfinite(lights.position), axis=1) & np.all(np.isfinite(lights.direction), axis=1) \
+        & np.all(np.isfinite(lights.radiance), axis=1)
+    area_kind = (lights.kind == LIGHT_KINDS["AREA_RECT"]) | (lights.kind == LIGHT_KINDS["AREA_ELLIPSE"])
+    flat = area_kind & ~(lights.area > 0)
+    radiance = np.maximum(np.nan_to_num(lights.radiance, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
+    dark = ~np.any(radiance > 0, axis=1)
+    for mask, why in ((~finite, "NaN or infinite placement or strength"), (flat & finite, "zero area")):
+        if mask.any():
+            names = ", ".join(lights.names[i] for i in np.flatnonzero(mask)[:5])
+            warnings.append(f"{np.count_nonzero(mask)} light(s) with {why} skipped ({names})")
+    keep = finite & ~flat & ~dark  # black lights are dropped silently: they cost nothing, as they should
+    out = dataclasses.replace(lights, radiance=radiance.astype(np.float32), names=list(lights.names))
+    for f in dataclasses.fields(Lights):
+        value = getattr(out, f.name)
+        setattr(out, f.name, [value[i] for i in np.flatnonzero(keep)] if f.name == "names" else value[keep])
+    return out, warnings

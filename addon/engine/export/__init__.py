@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kernels.scene import Scene
+from ...kernels.scene import Film, Scene
 from ..errors import ErrorLog
 from .camera import export_camera, render_resolution
+from .lights import export_lights
 from .meshes import export_meshes
 from .world import export_world
+
+
+def export_film(scene) -> Film:
+    """Pixel filter (our settings; Cycles' defaults) and transparency (Blender's Film > Transparent)."""
+    settings = scene.warptrace
+    return Film(filter_type=settings.pixel_filter_type, filter_width=float(settings.filter_width),
+                transparent=bool(scene.render.film_transparent))
 
 
 def export_scene(depsgraph, log: ErrorLog) -> Scene:
@@ -20,16 +28,19 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
     origin = camera.to_world[:3, 3].copy()
     camera.to_world[:3, 3] = 0.0
     meshes = export_meshes(depsgraph, origin, log)
-    vertices, triangles, triangle_material, triangle_object = meshes.arrays()
+    vertices, triangles, triangle_material, triangle_object, corner_normals = meshes.arrays()
     materials = meshes.materials
     width, height = render_resolution(scene.render)
     return Scene(
         width=width,
         height=height,
         camera=camera,
+        film=export_film(scene),
+        lights=export_lights(depsgraph, origin, log),
         vertices=vertices,
         triangles=triangles,
         triangle_material=triangle_material,
+        corner_normals=corner_normals,
         material_albedo=np.array([m.albedo for m in materials], np.float32).reshape(-1, 3),
         material_emission=np.array([m.emission for m in materials], np.float32).reshape(-1, 3),
         world_radiance=export_world(scene.world, log),

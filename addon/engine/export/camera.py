@@ -2,9 +2,10 @@
 
 Sensor fit AUTO fits the larger of ``res_x * aspect_x`` and ``res_y * aspect_y`` to the sensor width;
 HORIZONTAL fits the width to ``sensor_width``, VERTICAL the height to ``sensor_height``. Along the fitted axis
-the view plane at distance 1 has half extent ``sensor / (2 lens)``; the other axis is scaled by the aspect
-ratio. Shift moves the view plane by ``shift`` times the fitted (full) extent. The Blender camera looks along
-its local -Z.
+the view plane at distance 1 has half extent ``sensor / (2 lens)`` (orthographic: ``ortho_scale / 2`` in scene
+units); the other axis is scaled by the aspect ratio. Shift moves the view plane by ``shift`` times the fitted
+(full) extent. Depth of field: a round aperture of radius ``lens / (2 f-stop)`` (lens in metres), focused on
+the plane through the focus object or at the focus distance. The Blender camera looks along its local -Z.
 """
 
 from __future__ import annotations
@@ -22,23 +23,19 @@ def render_resolution(render) -> tuple[int, int]:
     return max(1, w), max(1, h)
 
 
-def view_plane(width: int, height: int, aspect_x: float, aspect_y: float, lens: float, sensor_width: float,
-               sensor_height: float, sensor_fit: str, shift_x: float, shift_y: float) -> tuple[float, ...]:
-    """(tan_half_x, tan_half_y, shift_x, shift_y) of the view plane at distance 1."""
+def view_plane(width: int, height: int, aspect_x: float, aspect_y: float, fitted_extent: float,
+               sensor_fit: str, shift_x: float, shift_y: float) -> tuple[float, ...]:
+    """(half_x, half_y, shift_x, shift_y) of the view plane. ``fitted_extent`` is its full extent along the
+    fitted axis: sensor / lens for a perspective camera (at distance 1), ortho_scale for an orthographic one."""
     x_ratio = width * aspect_x
     y_ratio = height * aspect_y
-    if sensor_fit == "AUTO":
-        horizontal, sensor = x_ratio > y_ratio, sensor_width
-    elif sensor_fit == "HORIZONTAL":
-        horizontal, sensor = True, sensor_width
-    else:
-        horizontal, sensor = False, sensor_height
-    fitted = 0.5 * sensor / max(lens, 1e-6)
+    horizontal = x_ratio > y_ratio if sensor_fit == "AUTO" else sensor_fit == "HORIZONTAL"
+    fitted = 0.5 * fitted_extent
     if horizontal:
-        tan_x, tan_y = fitted, fitted * y_ratio / x_ratio
+        half_x, half_y = fitted, fitted * y_ratio / x_ratio
     else:
-        tan_x, tan_y = fitted * x_ratio / y_ratio, fitted
-    return tan_x, tan_y, 2.0 * fitted * shift_x, 2.0 * fitted * shift_y
+        half_x, half_y = fitted * x_ratio / y_ratio, fitted
+    return half_x, half_y, 2.0 * fitted * shift_x, 2.0 * fitted * shift_y
 
 
 def camera_to_world(matrix_world) -> np.ndarray:
@@ -51,6 +48,18 @@ def camera_to_world(matrix_world) -> np.ndarray:
     return m
 
 
+def focus_distance(cam, ob_eval, depsgraph) -> float:
+    """Distance of the focal plane, as Cycles measures it: along the view axis to the focus object, else the
+    camera's focus distance."""
+    dof = cam.dof
+    if dof.focus_object is not None:
+        view = -np.array(ob_eval.matrix_world.col[2][:3], np.float64)
+        view /= max(np.linalg.norm(view), 1e-30)
+        target = np.array(dof.focus_object.evaluated_get(depsgraph).matrix_world.translation, np.float64)
+        return abs(float(view @ (target - np.array(ob_eval.matrix_world.translation, np.float64))))
+    return float(dof.focus_distance)
+
+
 def export_camera(scene, depsgraph, log: ErrorLog) -> Camera:
     """The scene's active camera; a scene without one cannot render (ExportError)."""
     ob = scene.camera
@@ -59,16 +68,34 @@ def export_camera(scene, depsgraph, log: ErrorLog) -> Camera:
     ob_eval = ob.evaluated_get(depsgraph)
     width, height = render_resolution(scene.render)
     r = scene.render
-    if ob.type == "CAMERA":
-        cam = ob_eval.data
-        if cam.type != "PERSP":
-            log.warn(f"camera '{ob.name}': {cam.type.lower()} projection is not supported yet; rendered as perspective")
-        params = (cam.lens, cam.sensor_width, cam.sensor_height, cam.sensor_fit, cam.shift_x, cam.shift_y)
-        clip = (cam.clip_start, cam.clip_end)
-    else:
+    result = Camera(to_world=camera_to_world(ob_eval.matrix_world))
+    if ob.type != "CAMERA":
         # Cycles renders from any object set as the scene camera, with the default camera's settings.
         log.warn(f"scene camera '{ob.name}' is a {ob.type.lower()}, not a camera; default lens used")
-        params, clip = (50.0, 36.0, 24.0, "AUTO", 0.0, 0.0), (0.1, 1000.0)
-    tan_x, tan_y, sx, sy = view_plane(width, height, r.pixel_aspect_x, r.pixel_aspect_y, *params)
-    return Camera(to_world=camera_to_world(ob_eval.matrix_world), tan_half_x=tan_x, tan_half_y=tan_y,
-                  shift_x=sx, shift_y=sy, clip_start=max(float(clip[0]), 0.0), clip_end=float(clip[1]))
+        half_x, half_y, sx, sy = view_plane(width, height, r.pixel_aspect_x, r.pixel_aspect_y, 36.0 / 50.0,
+                                            "AUTO", 0.0, 0.0)
+        result.half_x, result.half_y, result.clip_start, result.clip_end = half_x, half_y, 0.1, 1000.0
+        return result
+    cam = ob_eval.data
+    if cam.type == "ORTHO":
+        result.projection = "ORTHO"
+        extent = cam.ortho_scale
+    else:
+        if cam.type != "PERSP":
+            log.warn(f"camera '{ob.name}': {cam.type.lower()} projection is not supported; rendered as perspective")
+        sensor = cam.sensor_height if cam.sensor_fit == "VERTICAL" else cam.sensor_width
+        extent = sensor / max(cam.lens, 1e-6)
+    result.half_x, result.half_y, result.shift_x, result.shift_y = view_plane(
+        width, height, r.pixel_aspect_x, r.pixel_aspect_y, extent, cam.sensor_fit, cam.shift_x, cam.shift_y)
+    result.clip_start, result.clip_end = max(float(cam.clip_start), 0.0), float(cam.clip_end)
+    if cam.dof.use_dof:
+        if cam.type == "ORTHO":
+            log.warn(f"camera '{ob.name}': depth of field of orthographic cameras is not supported; ignored")
+        else:
+            # Cycles' aperture: lens in millimetres to metres, radius lens / (2 f-stop).
+            result.aperture_radius = cam.lens * 1e-3 / (2.0 * max(cam.dof.aperture_fstop, 1e-5))
+            result.focus_distance = max(focus_distance(cam, ob_eval, depsgraph), 1e-6)
+            if cam.dof.aperture_blades >= 3 or abs(cam.dof.aperture_ratio - 1.0) > 1e-6:
+                log.warn(f"camera '{ob.name}': aperture blades and ratio are not modelled; a round aperture "
+                         "is used")
+    return result

@@ -1,7 +1,8 @@
 """Materials: each Blender material becomes a Lambertian albedo and an emitted radiance.
 
 Read from the node tree as Cycles would shade it, for the shaders warptrace models: Principled BSDF (Base
-Color; Emission Color x Emission Strength), Diffuse BSDF (Color), Emission (Color x Strength). Without nodes,
+Color; Emission Color x Emission Strength), Diffuse BSDF (Color), Emission (Color x Strength), and Mix Shader
+(its factor) and Add Shader over those: closures are weighted linearly, so albedo and emission mix too. Without nodes,
 ``diffuse_color``; without a material, Blender's default grey. Anything else falls back to a socket's default
 value or to ``diffuse_color``, with one warning per material naming what was ignored; so do the Principled
 BSDF's layers that are switched on but not modelled (its default specular 0.5, for one).
@@ -54,8 +55,13 @@ def socket_value(node, name: str, ignored: list[str]):
     return socket.default_value
 
 
-def shader_params(node, ignored: list[str]) -> MaterialParams | None:
-    """Albedo and emission of one shader node, or None for a node warptrace does not model."""
+def shader_params(node, ignored: list[str], unsupported: list[str]) -> MaterialParams:
+    """Albedo and emission of the shader ``node`` (None: an unconnected shader socket, which is black).
+    Mix and Add shaders combine their inputs linearly, as Cycles weights closures; a node warptrace does not
+    model is named in ``unsupported`` and contributes nothing."""
+    black = MaterialParams((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    if node is None:
+        return black
     if node.type == "BSDF_PRINCIPLED":
         albedo = _rgb(socket_value(node, "Base Color", ignored))
         colour_socket = compat.principled_emission_color(node)
@@ -67,7 +73,29 @@ def shader_params(node, ignored: list[str]) -> MaterialParams | None:
     if node.type == "EMISSION":
         colour = _rgb(socket_value(node, "Color", ignored))
         return MaterialParams((0.0, 0.0, 0.0), _scaled(colour, float(socket_value(node, "Strength", ignored))))
-    return None
+    if node.type in {"MIX_SHADER", "ADD_SHADER"}:
+        shaders = [sock for sock in node.inputs if sock.type == "SHADER"]
+        a, b = (shader_params(linked_node(sock), ignored, unsupported) for sock in shaders[:2])
+        if node.type == "ADD_SHADER":
+            wa = wb = 1.0
+        else:
+            fac = min(max(float(socket_value(node, node.inputs[0].name, ignored)), 0.0), 1.0)
+            wa, wb = 1.0 - fac, fac
+        return MaterialParams(tuple(wa * x + wb * y for x, y in zip(a.albedo, b.albedo)),
+                              tuple(wa * x + wb * y for x, y in zip(a.emission, b.emission)))
+    unsupported.append(f"'{node.name}' ({node.type})")
+    return black
+
+
+def principled_nodes(node) -> list:
+    """The Principled BSDFs that feed ``node`` through Mix and Add shaders (for the layer warnings)."""
+    if node is None:
+        return []
+    if node.type == "BSDF_PRINCIPLED":
+        return [node]
+    if node.type in {"MIX_SHADER", "ADD_SHADER"}:
+        return [p for sock in node.inputs if sock.type == "SHADER" for p in principled_nodes(linked_node(sock))]
+    return []
 
 
 def export_material(material, log: ErrorLog) -> MaterialParams:
@@ -85,16 +113,19 @@ def export_material(material, log: ErrorLog) -> MaterialParams:
         # Cycles renders an unconnected surface black.
         return MaterialParams((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     ignored: list[str] = []
-    params = shader_params(surface, ignored)
-    if params is None:
-        log.warn(f"material '{material.name}': shader '{surface.name}' ({surface.type}) is not supported, "
+    unsupported: list[str] = []
+    params = shader_params(surface, ignored, unsupported)
+    if unsupported and surface.type not in {"MIX_SHADER", "ADD_SHADER"}:
+        log.warn(f"material '{material.name}': shader {unsupported[0]} is not supported, "
                  "rendered as diffuse with its viewport colour")
         return fallback
+    if unsupported:
+        log.warn(f"material '{material.name}': shaders {', '.join(unsupported)} are not supported and "
+                 "contribute nothing to the mix")
     if ignored:
         log.warn(f"material '{material.name}': ignored {', '.join(ignored)}; used the socket values")
-    if surface.type == "BSDF_PRINCIPLED":
-        layers = compat.principled_unmodelled_layers(surface)
-        if layers:
-            log.warn(f"material '{material.name}': Principled BSDF {', '.join(layers)} not modelled; "
-                     "rendered as Lambertian with its Base Color (Cycles will differ)")
+    layers = [layer for node in principled_nodes(surface) for layer in compat.principled_unmodelled_layers(node)]
+    if layers:
+        log.warn(f"material '{material.name}': Principled BSDF {', '.join(layers)} not modelled; "
+                 "rendered as Lambertian with its Base Color (Cycles will differ)")
     return params

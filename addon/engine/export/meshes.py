@@ -27,6 +27,7 @@ class LocalMesh:
     vertices: np.ndarray  # (V, 3) float32
     triangles: np.ndarray  # (T, 3) int32
     slots: np.ndarray  # (T,) int32 material slot of each triangle
+    normals: np.ndarray | None = None  # (T, 3, 3) float32 corner normals, None when all faces are flat
 
 
 @dataclass
@@ -37,6 +38,7 @@ class MeshExport:
     triangles: list = field(default_factory=list)
     triangle_material: list = field(default_factory=list)
     triangle_object: list = field(default_factory=list)
+    corner_normals: list = field(default_factory=list)  # per object: (T, 3, 3) world-space, or None (flat)
     object_names: list[str] = field(default_factory=list)
     materials: list[MaterialParams] = field(default_factory=list)
     material_names: list[str] = field(default_factory=list)
@@ -55,6 +57,14 @@ class MeshExport:
         with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf vertices: dropped, with a warning, later
             world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
         self.vertices.append(world.astype(np.float32))
+        if local.normals is not None:
+            # Normals transform by the inverse transpose, and are renormalized (non-uniform scale).
+            inv_t = np.linalg.inv(matrix[:3, :3]).T
+            n = local.normals.reshape(-1, 3).astype(np.float64) @ inv_t.T
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+            self.corner_normals.append(n.reshape(-1, 3, 3).astype(np.float32))
+        else:
+            self.corner_normals.append(None)
         self.triangles.append(local.triangles + self._vertex_count)
         self._vertex_count += len(local.vertices)
         slots = np.clip(local.slots, 0, len(slot_materials) - 1)
@@ -66,8 +76,22 @@ class MeshExport:
         def cat(parts, shape, dtype):
             return np.concatenate(parts).astype(dtype) if parts else np.zeros(shape, dtype)
 
-        return (cat(self.vertices, (0, 3), np.float32), cat(self.triangles, (0, 3), np.int32),
-                cat(self.triangle_material, (0,), np.int32), cat(self.triangle_object, (0,), np.int32))
+        vertices = cat(self.vertices, (0, 3), np.float32)
+        triangles = cat(self.triangles, (0, 3), np.int32)
+        normals = None
+        if any(n is not None for n in self.corner_normals):
+            # A flat object among smooth ones carries its face normal at each corner.
+            parts = []
+            for n, tri in zip(self.corner_normals, self.triangles):
+                if n is None:
+                    p = vertices[tri].astype(np.float64)
+                    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+                    face /= np.maximum(np.linalg.norm(face, axis=1, keepdims=True), 1e-30)
+                    n = np.repeat(face[:, None, :], 3, axis=1).astype(np.float32)
+                parts.append(n)
+            normals = np.concatenate(parts)
+        return (vertices, triangles, cat(self.triangle_material, (0,), np.int32),
+                cat(self.triangle_object, (0,), np.int32), normals)
 
 
 @contextmanager
@@ -96,12 +120,9 @@ def slot_materials(ob, export: MeshExport, log: ErrorLog) -> np.ndarray:
 def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> MeshExport:
     export = MeshExport()
     cache: dict = {}
-    skipped: dict[str, int] = {}
     for inst in depsgraph.object_instances:
         ob = inst.object
         if ob.type not in GEOMETRY_TYPES:
-            if ob.type == "LIGHT":
-                skipped[ob.data.type.lower()] = skipped.get(ob.data.type.lower(), 0) + 1
             continue
         if not inst.show_self:
             continue
@@ -119,7 +140,4 @@ def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> MeshExport:
         matrix = np.array(inst.matrix_world, np.float64)
         name = ob.name if not inst.is_instance else f"{ob.name} (instance)"
         export.add(name, local, matrix, origin, slot_materials(ob, export, log))
-    for kind, count in skipped.items():
-        log.warn(f"{count} {kind} light(s) skipped: Blender light objects are not supported yet, "
-                 "use emissive materials on meshes")
     return export

@@ -1,0 +1,58 @@
+"""What a scene needs of the integrator. Each combination compiles its own kernel (branches on these flags are
+resolved by ``wp.static`` at compile time), so a scene pays for no feature it lacks: a pinhole camera carries
+no lens code, a flat-shaded scene no normal interpolation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import LIGHT_KINDS, Scene
+
+_VISIBLE_CAMERA, _HITTABLE = 1, 2
+
+
+@dataclass(frozen=True)
+class Features:
+    ortho: bool = False
+    dof: bool = False
+    transparent: bool = False
+    smooth_normals: bool = False
+    analytic_lights: bool = False
+    """Blender light objects to sample."""
+    hittable_lights: bool = False
+    """Lights with extent that camera or BSDF rays can meet."""
+    suns: bool = False
+    """Suns with an angle, which rays leaving the scene can look into."""
+
+
+def features_of(scene: Scene) -> Features:
+    cam = scene.camera
+    ortho = cam.projection == "ORTHO"
+    return Features(
+        ortho=ortho,
+        dof=(not ortho) and cam.aperture_radius > 0.0,
+        transparent=bool(scene.film.transparent),
+        smooth_normals=scene.corner_normals is not None,
+        analytic_lights=len(scene.lights) > 0,
+        hittable_lights=bool(np.any(hittable_with_extent(scene))),
+        suns=bool(np.any(meetable_suns(scene))),
+    )
+
+
+def _meetable(scene: Scene) -> np.ndarray:
+    return (scene.lights.flags & (_VISIBLE_CAMERA | _HITTABLE)) != 0
+
+
+def hittable_with_extent(scene: Scene) -> np.ndarray:
+    """Lights with extent (point and spot of radius > 0, area) that camera or BSDF rays can meet."""
+    L = scene.lights
+    point_like = (L.kind == LIGHT_KINDS["POINT"]) | (L.kind == LIGHT_KINDS["SPOT"])
+    area = (L.kind == LIGHT_KINDS["AREA_RECT"]) | (L.kind == LIGHT_KINDS["AREA_ELLIPSE"])
+    return _meetable(scene) & ((point_like & (L.radius > 0)) | area)
+
+
+def meetable_suns(scene: Scene) -> np.ndarray:
+    L = scene.lights
+    return _meetable(scene) & (L.kind == LIGHT_KINDS["SUN"]) & (L.one_minus_cos_half > 0)

@@ -1,0 +1,297 @@
+"""One small scene per feature that warptrace must render as Cycles does (issue: fidelity). Each function
+builds its scene in the current file; ``tests/test_fidelity.py`` renders them with warptrace and compares
+with the Cycles references in ``blend_scenes/refs/fidelity_<name>.exr`` (``make fidelity-refs``).
+
+    .venv/bin/python blend_scenes/fidelity/build_fidelity_scenes.py [NAME ...]      (writes the .blend files)
+
+They use Blender 4.1+ light settings (soft falloff, normalize), so they are built with the bpy module of the
+main target (5.3) and open in Blender 5.x.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import bpy
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+import builders  # noqa: E402
+
+SIZE = 64
+
+
+def _settings(scene, samples: int = 64, bounces: int = 6) -> None:
+    scene["warptrace"] = {"samples": samples, "max_bounces": bounces}
+
+
+def _room(scene, light_strength: float = 12.0, world: float = 0.05):
+    """A floor and a back wall, an emissive ceiling quad, a dim world: a neutral stage for one feature."""
+    white = builders.material("Stage", "diffuse", (0.7, 0.7, 0.7))
+    builders.mesh_object("Floor", [(-4, -4, 0), (4, -4, 0), (4, 4, 0), (-4, 4, 0)], [(0, 1, 2, 3)], white)
+    builders.mesh_object("Back", [(-4, 3, 0), (4, 3, 0), (4, 3, 5), (-4, 3, 5)], [(0, 1, 2, 3)], white)
+    lamp = builders.material("Panel", "emission", (1.0, 0.95, 0.9), strength=light_strength)
+    builders.mesh_object("Panel", [(-1, -0.5, 3.5), (1, -0.5, 3.5), (1, 1.5, 3.5), (-1, 1.5, 3.5)],
+                         [(0, 3, 2, 1)], lamp)
+    builders.set_world_colour(scene.world, (1.0, 1.0, 1.0), world)
+
+
+def _light(name: str, kind: str, location, rotation_deg=(0.0, 0.0, 0.0), **props):
+    data = bpy.data.lights.new(name, kind)
+    for key, value in props.items():
+        setattr(data, key, value)
+    ob = bpy.data.objects.new(name, data)
+    ob.location = location
+    ob.rotation_euler = tuple(math.radians(a) for a in rotation_deg)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def _dark_stage(scene, world: float = 0.02):
+    """A floor and a back wall under a dim world, for scenes lit by light objects."""
+    white = builders.material("Stage", "diffuse", (0.7, 0.7, 0.7))
+    builders.mesh_object("Floor", [(-4, -4, 0), (4, -4, 0), (4, 4, 0), (-4, 4, 0)], [(0, 1, 2, 3)], white)
+    builders.mesh_object("Back", [(-4, 3, 0), (4, 3, 0), (4, 3, 5), (-4, 3, 5)], [(0, 1, 2, 3)], white)
+    builders.set_world_colour(scene.world, (1.0, 1.0, 1.0), world)
+    grey = builders.material("Grey", "diffuse", (0.8, 0.8, 0.8))
+    ball = builders.uv_sphere_object("Ball", 0.6, grey, segments=32, rings=16)
+    ball.location = (0.5, 0.8, 0.6)
+
+
+def lights_point():
+    """Three point lights: a sphere (soft falloff off), a soft-falloff disk, a radius-0 delta light; the two
+    with extent are in view of the camera."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    _light("Sphere", "POINT", (-1.5, 0.0, 1.2), energy=150.0, shadow_soft_size=0.3, use_soft_falloff=False,
+           color=(1.0, 0.8, 0.6))
+    _light("Soft", "POINT", (1.6, -0.5, 1.8), energy=120.0, shadow_soft_size=0.25, use_soft_falloff=True,
+           color=(0.6, 0.8, 1.0))
+    _light("Delta", "POINT", (0.0, 2.0, 3.0), energy=200.0, shadow_soft_size=0.0)
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def lights_spot():
+    """Spot lights: a hard-edged small one and a soft, blended one with radius, one on a scaled object (an
+    elliptic cone)."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    _light("Hard", "SPOT", (-1.2, -0.5, 3.0), (20.0, 0.0, 0.0), energy=400.0, spot_size=math.radians(35),
+           spot_blend=0.0, shadow_soft_size=0.0)
+    _light("Soft", "SPOT", (1.2, -1.0, 2.5), (35.0, 0.0, 20.0), energy=500.0, spot_size=math.radians(70),
+           spot_blend=0.5, shadow_soft_size=0.2, use_soft_falloff=False, color=(1.0, 0.7, 0.4))
+    ob = _light("Ellipse", "SPOT", (0.3, 1.5, 3.5), (0.0, 0.0, 0.0), energy=300.0, spot_size=math.radians(40),
+                spot_blend=0.2, shadow_soft_size=0.05)
+    ob.scale = (2.0, 0.7, 1.0)
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def lights_sun():
+    """A sun of 10 degrees' angle at a grazing elevation (soft shadows, the disk itself out of view)."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    _light("Sun", "SUN", (0.0, 0.0, 5.0), (55.0, 0.0, 35.0), energy=3.0, angle=math.radians(10.0),
+           color=(1.0, 0.9, 0.8))
+    _light("SharpSun", "SUN", (0.0, 0.0, 5.0), (20.0, 0.0, -60.0), energy=1.0, angle=0.0, color=(0.3, 0.4, 1.0))
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def lights_area():
+    """The four area light shapes (square, rectangle, disk, ellipse), one on a scaled object, some seen by
+    the camera from the front and one from behind (one-sided)."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    _light("Square", "AREA", (-1.8, 0.0, 2.2), (0.0, 0.0, 0.0), energy=80.0, shape="SQUARE", size=0.6)
+    _light("Rectangle", "AREA", (1.5, 0.5, 2.0), (30.0, 0.0, 0.0), energy=100.0, shape="RECTANGLE", size=1.0,
+           size_y=0.3, color=(1.0, 0.6, 0.3))
+    _light("Disk", "AREA", (0.0, -1.5, 0.8), (-90.0, 0.0, 0.0), energy=30.0, shape="DISK", size=0.5,
+           color=(0.4, 0.7, 1.0))
+    ob = _light("Ellipse", "AREA", (0.5, 2.6, 1.5), (90.0, 0.0, 0.0), energy=60.0, shape="ELLIPSE", size=0.8,
+                size_y=0.4)
+    ob.scale = (1.5, 1.0, 1.0)
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def lights_visibility():
+    """A light hidden from render (skipped), one invisible to the camera but lighting the stage, and a
+    portal (emits nothing)."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    hidden = _light("Hidden", "POINT", (0.0, 0.0, 2.0), energy=1000.0, shadow_soft_size=0.2)
+    hidden.hide_render = True
+    unseen = _light("Unseen", "AREA", (0.0, -1.0, 1.5), (60.0, 0.0, 0.0), energy=60.0, shape="SQUARE", size=0.8)
+    unseen.visible_camera = False
+    _light("Key", "POINT", (-1.5, -1.0, 2.5), energy=100.0, shadow_soft_size=0.1)
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def _camera_on_stage(lens: float = 35.0):
+    cam = builders.camera((0.0, -6.0, 2.0), (78.0, 0.0, 0.0), lens=lens)
+    return cam
+
+
+def smooth_normals():
+    """A low-poly sphere shaded smooth, a cylinder with sharp edges (auto smooth), a flat cube, side by side:
+    interpolated normals must neither darken facets (terminator) nor leak light."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene)
+    grey = builders.material("Grey", "diffuse", (0.8, 0.8, 0.8))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=10, ring_count=6, radius=0.8, location=(-1.4, 0.5, 0.8))
+    bpy.ops.object.shade_smooth()
+    bpy.context.object.data.materials.append(grey)
+    bpy.ops.mesh.primitive_cylinder_add(vertices=8, radius=0.6, depth=1.4, location=(0.4, 0.8, 0.7))
+    bpy.ops.object.shade_smooth()
+    cyl = bpy.context.object
+    cyl.data.materials.append(grey)
+    if bpy.app.version < (4, 1, 0):
+        cyl.data.use_auto_smooth = True
+        cyl.data.auto_smooth_angle = math.radians(30)
+    else:  # 4.1+: smooth by angle is a modifier-based operator
+        bpy.ops.object.shade_smooth_by_angle(angle=math.radians(30))
+    bpy.ops.mesh.primitive_cube_add(size=0.9, location=(1.9, 0.3, 0.45))
+    bpy.context.object.data.materials.append(grey)
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def camera_orthographic():
+    """The Cornell box through an orthographic camera with shift."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    cam = scene.camera.data
+    cam.type = "ORTHO"
+    cam.ortho_scale = 2.6
+    cam.shift_x = 0.06
+    cam.shift_y = -0.04
+    _settings(scene, bounces=8)
+    return scene
+
+
+def camera_depth_of_field():
+    """Three spheres at 3, 6 and 10 m, focused on the middle one at f/0.35: a strong, measurable blur."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene, light_strength=20.0)
+    colours = [(0.8, 0.2, 0.2), (0.2, 0.8, 0.2), (0.2, 0.2, 0.8)]
+    for i, (y, x) in enumerate([(-3.0, -0.8), (0.0, 0.0), (2.5, 1.0)]):
+        mat = builders.material(f"Ball{i}", "diffuse", colours[i])
+        ob = builders.uv_sphere_object(f"Ball{i}", 0.5, mat, segments=24, rings=12)
+        ob.location = (x, y, 0.5)
+    cam = builders.camera((0.0, -6.0, 0.9), (87.0, 0.0, 0.0), lens=50.0)
+    cam.data.dof.use_dof = True
+    cam.data.dof.focus_distance = 6.0
+    cam.data.dof.aperture_fstop = 0.35
+    _settings(scene)
+    return scene
+
+
+def film_wide_filter():
+    """The Cornell box with a Blackman-Harris filter 3 pixels wide (Cycles' filter, wider than its default)."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
+    scene = bpy.context.scene
+    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scene["warptrace"] = {"samples": 64, "max_bounces": 8, "pixel_filter_type": 0, "filter_width": 3.0}
+    return scene
+
+
+def film_transparent():
+    """Objects on a transparent film, lit by a bright world that camera rays do not see: alpha is coverage."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    builders.set_world_colour(scene.world, (0.9, 0.95, 1.0), 1.5)
+    grey = builders.material("Grey", "diffuse", (0.7, 0.6, 0.5))
+    builders.uv_sphere_object("Ball", 1.0, grey, segments=32, rings=16)
+    builders.mesh_object("Ground", [(-1.5, -1.5, -1), (1.5, -1.5, -1), (1.5, 1.5, -1), (-1.5, 1.5, -1)],
+                         [(0, 1, 2, 3)], grey)
+    builders.camera((0.0, -5.0, 1.0), (80.0, 0.0, 0.0), lens=40.0)
+    scene.render.film_transparent = True
+    _settings(scene)
+    return scene
+
+
+def material_mix():
+    """Mix Shader (diffuse and emission, factor 0.3), Add Shader (two diffuse BSDFs), and a cube with one
+    material per face (slots)."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene)
+    mix = bpy.data.materials.new("Mixed")
+    tree = builders._use_nodes(mix)
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    m = tree.nodes.new("ShaderNodeMixShader")
+    m.inputs[0].default_value = 0.3
+    d = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    d.inputs["Color"].default_value = (0.8, 0.2, 0.1, 1.0)
+    e = tree.nodes.new("ShaderNodeEmission")
+    e.inputs["Color"].default_value = (0.2, 0.6, 1.0, 1.0)
+    e.inputs["Strength"].default_value = 2.0
+    tree.links.new(d.outputs[0], m.inputs[1])
+    tree.links.new(e.outputs[0], m.inputs[2])
+    tree.links.new(m.outputs[0], out.inputs["Surface"])
+    ball = builders.uv_sphere_object("MixBall", 0.7, mix, segments=24, rings=12)
+    ball.location = (-1.2, 0.5, 0.7)
+
+    add = bpy.data.materials.new("Added")
+    tree = builders._use_nodes(add)
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    a = tree.nodes.new("ShaderNodeAddShader")
+    d1 = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    d1.inputs["Color"].default_value = (0.3, 0.1, 0.1, 1.0)
+    d2 = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    d2.inputs["Color"].default_value = (0.1, 0.4, 0.2, 1.0)
+    tree.links.new(d1.outputs[0], a.inputs[0])
+    tree.links.new(d2.outputs[0], a.inputs[1])
+    tree.links.new(a.outputs[0], out.inputs["Surface"])
+    ball = builders.uv_sphere_object("AddBall", 0.5, add, segments=24, rings=12)
+    ball.location = (0.1, 0.2, 0.5)
+
+    v, f = builders.box_mesh(1.0, 1.0, 1.0)
+    cube = builders.mesh_object("Slots", v, f, builders.material("SlotRed", "diffuse", (0.8, 0.1, 0.1)),
+                                location=(1.5, 0.6, 0.0), rotation_z=30.0)
+    cube.data.materials.append(builders.material("SlotBlue", "diffuse", (0.1, 0.2, 0.8)))
+    cube.data.materials.append(builders.material("SlotGlow", "emission", (1.0, 0.8, 0.3), strength=3.0))
+    for i, poly in enumerate(cube.data.polygons):
+        poly.material_index = i % 3
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+SCENES = {
+    "lights_point": lights_point,
+    "lights_spot": lights_spot,
+    "lights_sun": lights_sun,
+    "lights_area": lights_area,
+    "lights_visibility": lights_visibility,
+    "smooth_normals": smooth_normals,
+    "camera_orthographic": camera_orthographic,
+    "camera_depth_of_field": camera_depth_of_field,
+    "film_wide_filter": film_wide_filter,
+    "film_transparent": film_transparent,
+    "material_mix": material_mix,
+}
+
+
+def build_all(names=None) -> None:
+    for name in names or SCENES:
+        SCENES[name]()
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.join(HERE, f"{name}.blend"), compress=True)
+        print(f"wrote {name}.blend", flush=True)
+
+
+if __name__ == "__main__":
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    build_all([a for a in argv if a in SCENES] or None)
