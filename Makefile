@@ -54,7 +54,7 @@ refs: .venv/ready
 
 fidelity-refs: .venv/ready
 	for s in $(FIDELITY); do .venv/bin/python benchmarks/render_cycles_reference.py \
-		blend_scenes/fidelity/$$s.blend blend_scenes/refs/fidelity_$$s.exr --size 64 --samples 2048 --runs 4 \
+		blend_scenes/fidelity/$$s.blend blend_scenes/refs/fidelity_$$s.exr --size 64 --samples 1024 --runs 4 \
 		|| exit 1; done
 
 scenes:

@@ -15,10 +15,11 @@ for spec in "128 256" "1024 1024"; do
   set -- $spec
   for rep in 1 2; do
     if [ -d .gpu/old ]; then
-      (cd .gpu/old && python3 benchmarks/render_npz.py ../cornell_box.npz --device cuda:0 --samples "$1" --size "$2" | sed 's/^/OLD /')
+      (cd .gpu/old && python3 benchmarks/render_npz.py ../cornell_box_old.npz --device cuda:0 --samples "$1" --size "$2" | sed 's/^/OLD /')
     fi
     python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples "$1" --size "$2" \
       --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
   done
 done
 python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cpu --samples 32 --size 256 --json "$OUT/bench.jsonl"
+python3 benchmarks/render_npz.py .gpu/lights_many.npz --device cuda:0 --samples 256 --size 1024 --json "$OUT/bench.jsonl"

@@ -49,8 +49,6 @@ def configure_cycles(scene, samples: int, bounces: int, seed: int, pixel_filter:
     }
     for name, value in settings.items():
         setattr(scene.cycles, name, value)
-    scene.render.film_transparent = False
-    scene.render.use_border = False
 
 
 def render_cycles(blend: str, size: int, samples: int, bounces: int | None, seed: int, path: str) -> float:

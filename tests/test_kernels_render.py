@@ -107,3 +107,12 @@ def test_full_frame_emitter_is_exact(device):
     z = z_against_exact(mean, var, le)
     assert np.all(np.abs(z) < z_critical(3)), z
     assert np.allclose(var, 0.0, atol=1e-12)
+
+
+def test_nothing_emits_renders_black_at_once(device):
+    scene = furnace(0.5, 0.0, size=16)  # albedo, no emission, black world
+    with Renderer(scene, device=device, max_bounces=8) as r:
+        outcome = render_progressive(r, samples=1 << 20)
+        assert r.nothing_emits and outcome.samples_done == 1 << 20
+        assert np.all(r.film.rgba()[..., :3] == 0) and np.all(r.film.rgba()[..., 3] == 1)
+    assert outcome.seconds < 5.0

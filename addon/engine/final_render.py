@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import traceback
 
-from ..kernels import describe_device, render_progressive, resolve_device
+from ..kernels import describe_device, render_progressive
+from ..kernels.device import resolve_devices
+from ..kernels.multidevice import MultiDeviceRenderer
 from ..kernels.features import features_of
 from ..kernels.renderer import create_renderer, load_kernels
 from . import compat
@@ -43,17 +45,22 @@ def _render(engine, depsgraph) -> None:
     # The render result must have the size Blender expects for this render.
     scene.width, scene.height = engine.resolution_x, engine.resolution_y
 
-    device, warning = resolve_device(settings.device)
+    devices, warning = resolve_devices(settings.device, settings.cuda_devices)
     if warning:
         log.warn(warning)
-    device_name = describe_device(device)
+    device_name = " + ".join(describe_device(d) for d in devices)
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
-    load_kernels(device, features_of(scene))
+    for device in devices:
+        load_kernels(device, features_of(scene))
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
-    renderer, warning = create_renderer(scene, device, max_bounces=settings.max_bounces, seed=settings.seed)
-    if warning:
-        log.warn(warning)
-        device_name = describe_device(renderer.device)
+    if len(devices) > 1:
+        renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed)
+    else:
+        renderer, warning = create_renderer(scene, devices[0], max_bounces=settings.max_bounces,
+                                            seed=settings.seed)
+        if warning:
+            log.warn(warning)
+            device_name = describe_device(renderer.device)
     try:
         for message in renderer.warnings:
             log.warn(message)
@@ -72,7 +79,8 @@ def _render(engine, depsgraph) -> None:
 
 
 def _render_passes(engine, renderer, settings, device_name):
-    width, height = renderer.scene.width, renderer.scene.height
+    # begin_result's rectangle is relative to the render region (Blender's border), which the film covers.
+    width, height = renderer.region[2], renderer.region[3]
     result = engine.begin_result(0, 0, width, height)
     combined = result.layers[0].passes["Combined"]
     total = settings.samples

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty
+from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 FILTER_ITEMS = (
     ("BLACKMAN_HARRIS", "Blackman-Harris", "Cycles' default pixel filter"),
@@ -14,6 +14,7 @@ DEVICE_ITEMS = (
     ("AUTO", "Automatic", "The first CUDA GPU if there is one, otherwise all CPU cores"),
     ("CPU", "CPU", "All CPU cores"),
     ("CUDA", "CUDA", "The first CUDA GPU (falls back to the CPU, with a warning, when there is none)"),
+    ("MULTI_CUDA", "All CUDA GPUs", "Every CUDA GPU (or those listed in GPUs), sharing each frame's samples"),
 )
 
 
@@ -34,6 +35,8 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
                       "image every time", default=0, min=0)
     device: EnumProperty(name="Device", description="Where the path tracer runs", items=DEVICE_ITEMS,
                          default="AUTO")
+    cuda_devices: StringProperty(name="GPUs", description="CUDA device numbers that take part when Device is "
+                                 "All CUDA GPUs, comma-separated (empty: all)", default="")
     pixel_filter_type: EnumProperty(name="Pixel Filter", description="Shape of the pixel filter, as in Cycles",
                                     items=FILTER_ITEMS, default="BLACKMAN_HARRIS")
     filter_width: FloatProperty(name="Width", description="Pixel filter width in pixels", default=1.5,

@@ -54,6 +54,11 @@ class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
     bl_label = "Device"
     PROPS = ("device",)
 
+    def draw(self, context):
+        super().draw(context)
+        if context.scene.warptrace.device == "MULTI_CUDA":
+            self.layout.prop(context.scene.warptrace, "cuda_devices")
+
 
 PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_film,
           RENDER_PT_warptrace_device)

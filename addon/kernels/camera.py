@@ -28,6 +28,9 @@ def filter_table(filter_type: str, width: float) -> np.ndarray:
     width = max(float(width), 1e-3)
     if filter_type == "BOX":
         return np.linspace(-0.5 * width, 0.5 * width, FILTER_TABLE_SIZE).astype(np.float32)
+    # Cycles' Blackman-Harris window spans twice the filter width (scene/film.cpp, filter_table: "width *= 2"),
+    # so its default of 1.5 px reaches 1.5 px either side of the pixel centre.
+    width *= 2.0
     x = np.linspace(-0.5 * width, 0.5 * width, 4097)
     f = blackman_harris(x, width)
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(x))])

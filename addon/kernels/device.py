@@ -66,3 +66,21 @@ def describe_device(device: str) -> str:
     if device.startswith("cuda"):
         return f"CUDA {wp.get_device(device).name}"
     return f"CPU ({cpu_threads()} threads)"
+
+
+def resolve_devices(preference: str = "AUTO", cuda_list: str = "") -> tuple[list[str], str | None]:
+    """Like :func:`resolve_device`, and 'MULTI_CUDA': every CUDA device, or those numbered in ``cuda_list``
+    (e.g. "0,2"), as Cycles' device list. Returns the devices and a warning (none there: the CPU)."""
+    if (preference or "").upper() != "MULTI_CUDA":
+        device, warning = resolve_device(preference)
+        return [device], warning
+    gpus = cuda_devices()
+    if not gpus:
+        return ["cpu"], "no CUDA device is available: rendering on the CPU"
+    wanted = [w.strip() for w in (cuda_list or "").split(",") if w.strip()]
+    if not wanted:
+        return gpus, None
+    chosen = [f"cuda:{w}" for w in wanted if f"cuda:{w}" in gpus]
+    missing = [w for w in wanted if f"cuda:{w}" not in gpus]
+    warning = f"CUDA devices {', '.join(missing)} do not exist; using {', '.join(chosen or gpus)}" if missing else None
+    return chosen or gpus, warning

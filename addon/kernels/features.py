@@ -25,6 +25,8 @@ class Features:
     """Lights with extent that camera or BSDF rays can meet."""
     suns: bool = False
     """Suns with an angle, which rays leaving the scene can look into."""
+    instances: bool = False
+    """Instanced meshes: a top-level BVH over them."""
 
 
 def features_of(scene: Scene) -> Features:
@@ -34,10 +36,11 @@ def features_of(scene: Scene) -> Features:
         ortho=ortho,
         dof=(not ortho) and cam.aperture_radius > 0.0,
         transparent=bool(scene.film.transparent),
-        smooth_normals=scene.corner_normals is not None,
+        smooth_normals=scene.corner_normals is not None or scene.instances.corner_normals is not None,
         analytic_lights=len(scene.lights) > 0,
         hittable_lights=bool(np.any(hittable_with_extent(scene))),
         suns=bool(np.any(meetable_suns(scene))),
+        instances=len(scene.instances) > 0,
     )
 
 

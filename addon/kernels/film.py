@@ -13,10 +13,11 @@ import warp as wp
 
 
 class Film:
-    def __init__(self, width: int, height: int, device: str):
+    def __init__(self, width: int, height: int, device: str, transparent: bool = False):
         self.width = width
         self.height = height
         self.device = device
+        self.transparent = transparent
         self.sum = wp.zeros(width * height, dtype=wp.vec4d, device=device)
         self.sum_sq = wp.zeros(width * height, dtype=wp.vec3d, device=device)
         self.bad_samples = wp.zeros(1, dtype=wp.int32, device=device)
@@ -49,7 +50,7 @@ class Film:
         """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the
         render result takes."""
         out = (self._image(self.sum) / max(self.samples, 1)).astype(np.float32)
-        if self.samples == 0:
+        if not self.transparent or self.samples == 0:
             out[..., 3] = 1.0
         return out
 

@@ -30,7 +30,8 @@ from .analytic_lights import (
     sun_pickup,
 )
 from .lights import pdf_emissive_triangle, sample_triangle_light
-from .offset import barycentric_point, offset_ray_origin
+from .traversal import Geometry, InstanceSet, closest_hit, hit_material, hit_position, hit_shading_normal, occluded
+from .offset import offset_ray_origin
 from .sampling import (
     INV_PI,
     basis_to_world,
@@ -47,16 +48,6 @@ from .sampling import (
 # no cap below 1 is applied, which would make the variance infinite for albedo near 1 (a cap q < ρ lets the
 # reweighted throughput grow as (ρ/q)^k while paths survive as q^k).
 RR_START_BOUNCE = wp.constant(3)
-
-
-@wp.struct
-class Geometry:
-    mesh: wp.uint64
-    points: wp.array(dtype=wp.vec3)
-    indices: wp.array(dtype=wp.int32)
-    corner_normals: wp.array(dtype=wp.vec3)
-    """Three per triangle (smooth shading); a placeholder when all faces are flat."""
-    triangle_material: wp.array(dtype=wp.int32)
 
 
 @wp.struct
@@ -103,29 +94,6 @@ def max_component(v: wp.vec3) -> float:
 @wp.func
 def finite_vec3(v: wp.vec3) -> bool:
     return wp.isfinite(v[0]) and wp.isfinite(v[1]) and wp.isfinite(v[2])
-
-
-@wp.func
-def hit_point(geo: Geometry, face: int, u: float, v: float):
-    """The hit point rebuilt from barycentrics (Warp's convention: u p0 + v p1 + (1 - u - v) p2) and its
-    error bound: a few ulps of the vertices, whatever the ray's length."""
-    return barycentric_point(geo.points[geo.indices[3 * face + 0]], geo.points[geo.indices[3 * face + 1]],
-                             geo.points[geo.indices[3 * face + 2]], u, v)
-
-
-@wp.func
-def shading_normal(geo: Geometry, face: int, u: float, v: float, winding_sign: float, n: wp.vec3) -> wp.vec3:
-    """The interpolated corner normal, turned to the side the ray arrived on (``winding_sign``), or the
-    geometric normal ``n`` where the two disagree about that side."""
-    ns = u * geo.corner_normals[3 * face + 0] + v * geo.corner_normals[3 * face + 1] \
-        + (1.0 - u - v) * geo.corner_normals[3 * face + 2]
-    length = wp.length(ns)
-    if length <= 0.0:
-        return n
-    ns = ns * (winding_sign / length)
-    if wp.dot(ns, n) <= 0.0:
-        return n
-    return ns
 
 
 @wp.func
@@ -185,15 +153,18 @@ def trace_kernel(features: Features):
     ANALYTIC = features.analytic_lights
     HIT_LIGHTS = features.hittable_lights
     SUNS = features.suns
+    INSTANCES = features.instances
 
     def trace_paths(
         geo: Geometry,
+        inst: InstanceSet,
         mats: Materials,
         lights: LightSet,
         world: wp.vec3,
         cam: CameraParams,
         width: int,
         height: int,
+        region: wp.vec4i,
         pixel_offset: int,
         first_sample: int,
         num_samples: int,
@@ -202,8 +173,9 @@ def trace_kernel(features: Features):
         film: FilmArrays,
     ):
         pixel = wp.tid() + pixel_offset
-        px = pixel % width
-        py = pixel // width
+        # The film covers the render region (x, y, width, height) of the full width x height frame.
+        px = pixel % region[2] + region[0]
+        py = pixel // region[2] + region[1]
         acc = film.sum[pixel]
         acc_sq = film.sum_sq[pixel]
 
@@ -228,12 +200,11 @@ def trace_kernel(features: Features):
             bsdf_pdf = float(0.0)  # solid-angle pdf of the direction that led to the current vertex
 
             for bounce in range(max_bounces + 1):
-                hit = wp.mesh_query_ray(geo.mesh, origin, direction, t_max)
+                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES))
                 if wp.static(HIT_LIGHTS):
-                    t_end = wp.where(hit.result, hit.t, t_max)
-                    radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, t_end, bounce == 0,
+                    radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
                                                                      bsdf_pdf))
-                if not hit.result:
+                if not hit.found:
                     if wp.static(TRANSPARENT):
                         if bounce == 0:
                             # Transparent film: the world is hidden from camera rays (it still lights).
@@ -246,20 +217,21 @@ def trace_kernel(features: Features):
                     break
 
                 face = hit.face
-                mat = geo.triangle_material[face]
+                mat = hit_material(geo, inst, hit)
                 cos_in = wp.dot(hit.normal, direction)
                 winding_sign = wp.where(cos_in < 0.0, 1.0, -1.0)
                 # Two-sided surfaces: shade on the side the ray arrived from.
                 n = hit.normal * winding_sign
                 ns = n
                 if wp.static(SMOOTH):
-                    ns = shading_normal(geo, face, hit.u, hit.v, winding_sign, n)
-                p, p_error = hit_point(geo, face, hit.u, hit.v)
+                    ns = hit_shading_normal(geo, inst, hit, winding_sign, n)
+                p, p_error = hit_position(geo, inst, hit)
 
                 le = mats.emission[mat]
                 if max_component(le) > 0.0:
                     w = float(1.0)
-                    if bounce > 0 and lights.triangle_pmf[face] > 0.0:
+                    # Instanced meshes hold no lights (emitters are flattened), so their pmf is 0.
+                    if bounce > 0 and hit.instance < 0 and lights.triangle_pmf[face] > 0.0:
                         light_pdf = pdf_emissive_triangle(lights.triangle_pmf[face], lights.areas[face], hit.t,
                                                           cos_in)
                         w = power_heuristic(bsdf_pdf, light_pdf)
@@ -297,7 +269,7 @@ def trace_kernel(features: Features):
                                 # Aim at the light point moved off the light towards us, and stop just before it.
                                 target = offset_ray_origin(ls.position, ls.error,
                                                            wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-                                if not wp.mesh_query_ray_anyhit(geo.mesh, p_out, target - p_out, 1.0):
+                                if not occluded(geo, inst, p_out, target - p_out, 1.0, wp.static(INSTANCES)):
                                     le_light = mats.emission[geo.triangle_material[tri]]
                                     w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
                                     # f cos / pdf with f = albedo / π.
@@ -309,13 +281,13 @@ def trace_kernel(features: Features):
                         if als.valid != 0:
                             cos_surface = wp.dot(ns, als.direction)
                             if cos_surface > 0.0 and wp.dot(n, als.direction) > 0.0:
-                                occluded = bool(False)
+                                blocked = bool(False)
                                 if alight.kind == SUN:
-                                    occluded = wp.mesh_query_ray_anyhit(geo.mesh, p_out, als.direction, 1.0e30)
+                                    blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, wp.static(INSTANCES))
                                 else:
                                     target = offset_ray_origin(als.position, als.error, als.normal)
-                                    occluded = wp.mesh_query_ray_anyhit(geo.mesh, p_out, target - p_out, 1.0)
-                                if not occluded:
+                                    blocked = occluded(geo, inst, p_out, target - p_out, 1.0, wp.static(INSTANCES))
+                                if not blocked:
                                     weight = cos_surface * INV_PI / alight.pmf
                                     if als.pdf > 0.0:
                                         # A light with extent: MIS against BSDF rays that could hit it.

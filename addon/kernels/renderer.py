@@ -45,12 +45,17 @@ class Renderer:
         self.features = features_of(self.scene)
         self.kernel = trace_kernel(self.features)
         self.dscene = upload_scene(self.scene, device)
-        self.film = Film(self.scene.width, self.scene.height, device)
+        self.region = self.scene.film.region(self.scene.width, self.scene.height)
+        self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
+        # Nothing emits and the world is black: every path carries zero, so the image is black at once (a
+        # transparent film still needs its camera rays for the alpha).
+        self.nothing_emits = (not np.any(self.scene.material_emission > 0) and len(self.scene.lights) == 0
+                              and not np.any(self.scene.world_radiance > 0) and not self.scene.film.transparent)
         self._film_arrays = FilmArrays()
         self._film_arrays.sum = self.film.sum
         self._film_arrays.sum_sq = self.film.sum_sq
         self._film_arrays.bad_samples = self.film.bad_samples
-        n_pixels = self.scene.width * self.scene.height
+        n_pixels = self.region[2] * self.region[3]
         self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
         n_slices = 1 if self.threads == 1 else min(n_pixels, self.threads * SLICES_PER_THREAD)
         bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
@@ -63,16 +68,20 @@ class Renderer:
         wp.launch(
             self.kernel,
             dim=count,
-            inputs=[d.geometry, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
-                    pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays],
+            inputs=[d.geometry, d.instances, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
+                    wp.vec4i(*self.region), pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays],
             device=self.device,
         )
 
-    def add_samples(self, count: int) -> None:
-        """Take ``count`` more samples in every pixel (blocks until they are on the film)."""
+    def add_samples(self, count: int, first: int | None = None) -> None:
+        """Take ``count`` more samples in every pixel (blocks until they are on the film): by default the next
+        sample indices of this film; ``first`` chooses them (a chunk of a frame split between devices)."""
         if count <= 0:
             return
-        first = self.film.samples
+        if self.nothing_emits:
+            self.film.samples += count
+            return
+        first = self.film.samples if first is None else first
         if self._pool is None:
             for offset, n in self._slices:
                 self._launch(offset, n, first, count)

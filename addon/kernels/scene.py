@@ -60,6 +60,20 @@ class Film:
     """Filter width in pixels."""
     transparent: bool = False
     """Alpha is the coverage of camera rays; the world is hidden from camera rays (it still lights the scene)."""
+    region_x: int = 0
+    """Render region (Blender's render border): its lower-left pixel and size in the full frame; a width or
+    height of 0 means the whole frame. The film covers the region only."""
+    region_y: int = 0
+    region_width: int = 0
+    region_height: int = 0
+
+    def region(self, width: int, height: int) -> tuple[int, int, int, int]:
+        """(x, y, width, height) of the pixels to render in a ``width`` x ``height`` frame."""
+        if self.region_width <= 0 or self.region_height <= 0:
+            return 0, 0, width, height
+        x = min(max(int(self.region_x), 0), width - 1)
+        y = min(max(int(self.region_y), 0), height - 1)
+        return x, y, min(int(self.region_width), width - x), min(int(self.region_height), height - y)
 
 
 LIGHT_KINDS = {"POINT": 0, "SPOT": 1, "SUN": 2, "AREA_RECT": 3, "AREA_ELLIPSE": 4}
@@ -100,6 +114,41 @@ class Lights:
 
 
 @dataclass
+class Instances:
+    """Meshes drawn many times (collection, geometry-nodes and particle instances): each unique mesh once, in
+    object space, and each instance a transform, so that 10,000 copies of a mesh cost its triangles once.
+    The rest of the scene's geometry is flattened into ``Scene.vertices``/``triangles``."""
+
+    vertices: np.ndarray = field(default_factory=_zeros(0, 3))
+    """(V, 3) float32 object-space vertices of every unique mesh, one after the other."""
+    triangles: np.ndarray = field(default_factory=_zeros(0, 3, dtype=np.int32))
+    """(T, 3) int32 indices local to their mesh's vertices."""
+    triangle_slot: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(T,) material slot of each triangle (resolved per instance through ``instance_materials``)."""
+    corner_normals: np.ndarray | None = None
+    """(T, 3, 3) object-space shading normals, or None: all flat."""
+    mesh_vertex_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+    """(M + 1,) where each unique mesh's vertices start (and the end)."""
+    mesh_triangle_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+    instance_mesh: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(N,) unique mesh of each instance."""
+    instance_transform: np.ndarray = field(default_factory=_zeros(0, 4, 4, dtype=np.float64))
+    """(N, 4, 4) float64 object-to-world matrices, translation relative to the scene's ``origin``."""
+    instance_material_start: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(N,) where each instance's slot-to-material table starts in ``instance_materials``."""
+    instance_materials: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    instance_object: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(N,) index into ``Scene.object_names``."""
+
+    def __len__(self) -> int:
+        return len(self.instance_mesh)
+
+    @property
+    def num_meshes(self) -> int:
+        return len(self.mesh_vertex_start) - 1
+
+
+@dataclass
 class Scene:
     """Everything a render needs, as plain arrays. See the module docstring for the conventions."""
 
@@ -118,6 +167,7 @@ class Scene:
     """(M, 3) float32 emitted radiance (two-sided, as mesh emission in Cycles)."""
     film: Film = field(default_factory=Film)
     lights: Lights = field(default_factory=Lights)
+    instances: Instances = field(default_factory=Instances)
     corner_normals: np.ndarray | None = None
     """(T, 3, 3) float32 shading normal at each triangle corner (smooth shading, custom normals), or None: all
     faces flat. Flat faces in a scene that has smooth ones carry their face normal at every corner."""
@@ -155,7 +205,8 @@ class Scene:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if f.name in _NESTED:
-                arrays.update({f"{f.name}_{k}": np.asarray(v) for k, v in dataclasses.asdict(value).items()})
+                arrays.update({f"{f.name}_{k}": np.asarray(v) for k, v in dataclasses.asdict(value).items()
+                               if v is not None})
             elif value is not None:
                 arrays[f.name] = np.asarray(value)
         np.savez_compressed(path, **arrays)
@@ -178,7 +229,7 @@ class Scene:
         return cls(**kwargs)
 
 
-_NESTED = {"camera": Camera, "film": Film, "lights": Lights}
+_NESTED = {"camera": Camera, "film": Film, "lights": Lights, "instances": Instances}
 
 
 def _scalar(a: np.ndarray):

@@ -11,7 +11,8 @@ from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import VISIBLE_DIFFUSE, AnalyticLight
 from .features import hittable_with_extent, meetable_suns
-from .integrator import Geometry, LightSet, Materials
+from .integrator import LightSet, Materials
+from .traversal import Geometry, InstanceSet
 from .lights import LUMINANCE, LightSelection, build_light_selection
 from .scene import LIGHT_KINDS, Lights
 from .scene import Scene
@@ -33,6 +34,9 @@ class DeviceScene:
     light_set: LightSet
     selection: LightSelection
     light_bvh: wp.Bvh
+    instances: InstanceSet
+    keep_alive: list
+    """Warp objects the structs refer to by id (meshes, BVHs), which must outlive them."""
     world: wp.vec3
     camera: CameraParams
 
@@ -61,7 +65,12 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     geo.mesh = mesh.id
     geo.points = points
     geo.indices = indices
-    normals = scene.corner_normals if scene.corner_normals is not None and len(tris) else np.zeros((1, 3, 3))
+    smooth = scene.corner_normals is not None or scene.instances.corner_normals is not None
+    normals = scene.corner_normals
+    if normals is None and smooth and len(tris):
+        normals = face_normals(scene.vertices, tris)  # flat here, smooth in the instances
+    if normals is None or not len(tris):
+        normals = np.zeros((1, 3, 3), np.float32)
     geo.corner_normals = arr(np.asarray(normals, np.float32).reshape(-1, 3), wp.vec3)
     geo.triangle_material = arr(scene.triangle_material, wp.int32)
 
@@ -88,6 +97,8 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     ls.suns = arr(suns, wp.int32)
     ls.num_suns = len(suns)
 
+    instances, instance_objects = upload_instances(scene, device, smooth)
+
     return DeviceScene(
         device=device,
         width=scene.width,
@@ -99,6 +110,8 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
         light_set=ls,
         selection=selection,
         light_bvh=bvh,
+        instances=instances,
+        keep_alive=instance_objects,
         world=wp.vec3(*scene.world_radiance),
         camera=camera_params(scene.camera, scene.film, device),
     )
@@ -160,3 +173,68 @@ def light_bounds(L: Lights, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray
     ext = np.abs(L.axis_u[indices]) + np.abs(L.axis_v[indices]) + L.radius[indices, None]
     pad = 1e-6 * (np.abs(c).max(axis=1, keepdims=True) + ext.max(axis=1, keepdims=True))
     return (c - ext - pad).astype(np.float32), (c + ext + pad).astype(np.float32)
+
+
+def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) each triangle's unit normal at its three corners (flat shading)."""
+    p = vertices[triangles].astype(np.float64)
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    return np.repeat(n[:, None, :], 3, axis=1).astype(np.float32)
+
+
+def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceSet, list]:
+    """One Warp mesh per unique mesh, the instance transforms both ways, and a BVH over instance bounds."""
+    I = scene.instances
+    s = InstanceSet()
+    keep: list = []
+
+    def arr(a, dtype, shape_tail=()):
+        a = np.ascontiguousarray(a)
+        if not len(a):
+            a = np.zeros((1,) + shape_tail, a.dtype)
+        return wp.array(a, dtype=dtype, device=device)
+
+    mesh_ids, lowers, uppers = [], [], []
+    for m in range(I.num_meshes):
+        v = I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]]
+        t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
+        if not len(t):  # every triangle was dropped: a zero-area stand-in that nothing hits
+            v, t = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32)
+        mesh = wp.Mesh(points=wp.array(np.ascontiguousarray(v), dtype=wp.vec3, device=device),
+                       indices=wp.array(np.ascontiguousarray(t).reshape(-1), dtype=wp.int32, device=device))
+        keep.append(mesh)
+        mesh_ids.append(mesh.id)
+        lowers.append(v.min(axis=0))
+        uppers.append(v.max(axis=0))
+    s.count = len(I)
+    s.mesh_ids = wp.array(np.array(mesh_ids or [0], np.uint64), dtype=wp.uint64, device=device)
+    s.mesh_triangle_start = arr(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32)
+    s.instance_mesh = arr(I.instance_mesh, wp.int32)
+    to_world = I.instance_transform.astype(np.float64)
+    to_object = np.linalg.inv(to_world) if len(I) else np.zeros((0, 4, 4))
+    s.to_world = arr(to_world.astype(np.float32), wp.mat44, (4, 4))
+    s.to_object = arr(to_object.astype(np.float32), wp.mat44, (4, 4))
+    s.material_start = arr(I.instance_material_start, wp.int32)
+    s.materials = arr(I.instance_materials, wp.int32)
+    s.triangle_slot = arr(I.triangle_slot, wp.int32)
+    normals = I.corner_normals
+    if normals is None and smooth and len(I.triangles):
+        normals = np.concatenate([face_normals(I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]],
+                                               I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]])
+                                  for m in range(I.num_meshes)])
+    s.corner_normals = arr(np.zeros((1, 3), np.float32) if normals is None else normals.reshape(-1, 3), wp.vec3)
+    # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
+    if len(I):
+        lo, hi = np.array(lowers)[I.instance_mesh], np.array(uppers)[I.instance_mesh]
+        corners = np.stack([np.where(np.array([(k >> j) & 1 for j in range(3)], bool), hi, lo) for k in range(8)], 1)
+        world = corners @ to_world[:, :3, :3].transpose(0, 2, 1) + to_world[:, None, :3, 3]
+        wlo, whi = world.min(axis=1), world.max(axis=1)
+        pad = 1e-6 * (np.abs(world).max(axis=1) + (whi - wlo))
+        wlo, whi = (wlo - pad).astype(np.float32), (whi + pad).astype(np.float32)
+    else:
+        wlo = whi = np.full((1, 3), 1e30, np.float32)
+    tlas = wp.Bvh(wp.array(wlo, dtype=wp.vec3, device=device), wp.array(whi, dtype=wp.vec3, device=device))
+    keep.append(tlas)
+    s.tlas = tlas.id
+    return s, keep

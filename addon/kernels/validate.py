@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from .scene import LIGHT_KINDS, Lights, Scene
+from .scene import LIGHT_KINDS, Instances, Lights, Scene
 
 
 def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -104,10 +104,13 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
 
     lights, light_warnings = sanitize_lights(scene.lights)
     warnings += light_warnings
+    instances, instance_warnings = sanitize_instances(scene.instances, scene.object_names, len(scene.material_albedo))
+    warnings += instance_warnings
 
     cleaned = dataclasses.replace(
         scene,
         lights=lights,
+        instances=instances,
         corner_normals=normals,
         triangles=tri[keep],
         triangle_material=mat[keep],
@@ -139,4 +142,45 @@ def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
     for f in dataclasses.fields(Lights):
         value = getattr(out, f.name)
         setattr(out, f.name, [value[i] for i in np.flatnonzero(keep)] if f.name == "names" else value[keep])
+    return out, warnings
+
+
+def sanitize_instances(inst: Instances, object_names: list[str], num_materials: int) -> tuple[Instances, list[str]]:
+    """The instanced meshes' bad triangles dropped (as for the world mesh), and instances whose transform is
+    not finite or not invertible."""
+    warnings: list[str] = []
+    if len(inst) == 0:
+        return inst, warnings
+    keep_tri = np.ones(len(inst.triangles), bool)
+    mesh_of_tri = np.repeat(np.arange(inst.num_meshes), np.diff(inst.mesh_triangle_start))
+    global_tri = inst.triangles + inst.mesh_vertex_start[:-1][mesh_of_tri, None]
+    finite_vertex = np.all(np.isfinite(inst.vertices), axis=1)
+    keep_tri &= np.all(finite_vertex[global_tri], axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        area = triangle_areas(np.where(finite_vertex[:, None], inst.vertices, 0), global_tri)
+    keep_tri &= area > 0
+    if not keep_tri.all():
+        warnings.append(f"{np.count_nonzero(~keep_tri)} degenerate or non-finite triangles of instanced meshes "
+                        "were dropped")
+    counts = np.bincount(mesh_of_tri[keep_tri], minlength=inst.num_meshes)
+    det = np.linalg.det(inst.instance_transform[:, :3, :3]) if len(inst) else np.zeros(0)
+    keep_inst = np.all(np.isfinite(inst.instance_transform.reshape(len(inst), -1)), axis=1) & (np.abs(det) > 0)
+    if not keep_inst.all():
+        names = ", ".join(sorted({object_names[i] for i in inst.instance_object[~keep_inst][:5]}))
+        warnings.append(f"{np.count_nonzero(~keep_inst)} instances with a non-finite or flat transform were "
+                        f"dropped ({names})")
+    table_ok = np.all((inst.instance_materials >= 0) & (inst.instance_materials < num_materials))
+    if not table_ok:
+        raise ValueError("instance_materials indexes a material that does not exist")
+    out = dataclasses.replace(
+        inst,
+        triangles=inst.triangles[keep_tri],
+        triangle_slot=inst.triangle_slot[keep_tri],
+        corner_normals=None if inst.corner_normals is None else np.nan_to_num(inst.corner_normals[keep_tri]),
+        mesh_triangle_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+        instance_mesh=inst.instance_mesh[keep_inst],
+        instance_transform=inst.instance_transform[keep_inst],
+        instance_material_start=inst.instance_material_start[keep_inst],
+        instance_object=inst.instance_object[keep_inst],
+    )
     return out, warnings

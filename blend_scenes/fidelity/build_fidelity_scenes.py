@@ -122,6 +122,33 @@ def lights_area():
     return scene
 
 
+def lights_many():
+    """Hundreds of lights and thousands of emissive triangles: 225 small coloured point lights over the
+    floor, and a back wall of 7,200 emissive triangles with a gradient of strengths. Choosing lights by power
+    keeps the noise down where few of them matter."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _dark_stage(scene)
+    for i in range(15):
+        for j in range(15):
+            hue = (i * 15 + j) / 225.0
+            colour = (0.5 + 0.5 * math.cos(6.283 * hue), 0.5 + 0.5 * math.cos(6.283 * (hue - 0.33)),
+                      0.5 + 0.5 * math.cos(6.283 * (hue - 0.67)))
+            _light(f"L{i}_{j}", "POINT", (-3.5 + 0.5 * i, -3.0 + 0.4 * j, 0.3 + 0.1 * ((i + j) % 3)),
+                   energy=2.0 + (i * j) % 5, shadow_soft_size=0.03, color=colour)
+    n = 60
+    verts = [(-4 + 8 * x / n, 2.9, 0.2 + 4 * z / n) for z in range(n + 1) for x in range(n + 1)]
+    faces = [(z * (n + 1) + x, z * (n + 1) + x + 1, (z + 1) * (n + 1) + x + 1, (z + 1) * (n + 1) + x)
+             for z in range(n) for x in range(n)]
+    wall = builders.mesh_object("GlowWall", verts, faces, builders.material("Glow0", "emission", (1.0, 0.9, 0.7),
+                                                                           strength=0.3))
+    wall.data.materials.append(builders.material("Glow1", "emission", (0.7, 0.8, 1.0), strength=1.5))
+    for k, poly in enumerate(wall.data.polygons):
+        poly.material_index = 1 if (k // n) % 7 == 0 else 0
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
 def lights_visibility():
     """A light hidden from render (skipped), one invisible to the camera but lighting the stage, and a
     portal (emits nothing)."""
@@ -177,6 +204,25 @@ def camera_orthographic():
     cam.ortho_scale = 2.6
     cam.shift_x = 0.06
     cam.shift_y = -0.04
+    _settings(scene, bounces=8)
+    return scene
+
+
+def camera_framing():
+    """The Cornell box, 2:1 pixel aspect, vertical sensor fit, vertical shift and a render region (not
+    cropped: Blender fills the rest of the frame with nothing)."""
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
+    scene = bpy.context.scene
+    r = scene.render
+    r.resolution_x, r.resolution_y = SIZE, SIZE // 2
+    r.pixel_aspect_x, r.pixel_aspect_y = 2.0, 1.0
+    cam = scene.camera.data
+    cam.sensor_fit = "VERTICAL"
+    cam.sensor_height = 30.0
+    cam.shift_y = 0.05
+    r.use_border = True
+    r.use_crop_to_border = False
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.2, 0.85, 0.1, 0.9
     _settings(scene, bounces=8)
     return scene
 
@@ -270,14 +316,53 @@ def material_mix():
     return scene
 
 
+def instancing():
+    """The same meshes drawn many times: a collection instanced five times (rotated, scaled), and a sphere
+    instanced on the vertices of a grid (Instancing > Vertices), with a smooth and a flat mesh."""
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene)
+    coll = bpy.data.collections.new("Props")
+    red = builders.material("Red", "diffuse", (0.8, 0.2, 0.1))
+    v, f = builders.box_mesh(0.4, 0.4, 0.4)
+    box = builders.mesh_object("PropBox", v, f, red)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8, radius=0.2, location=(0.0, 0.0, 0.6))
+    bpy.ops.object.shade_smooth()
+    ball = bpy.context.object
+    ball.data.materials.append(builders.material("Blue", "diffuse", (0.2, 0.3, 0.8)))
+    for ob in (box, ball):
+        for c in list(ob.users_collection):
+            c.objects.unlink(ob)
+        coll.objects.link(ob)
+    for i in range(5):
+        empty = bpy.data.objects.new(f"Props.{i}", None)
+        empty.instance_type = "COLLECTION"
+        empty.instance_collection = coll
+        empty.location = (-2.0 + i, 0.5 + 0.3 * (i % 2), 0.0)
+        empty.rotation_euler = (0.0, 0.0, 0.4 * i)
+        empty.scale = (1.0, 1.0, 0.6 + 0.2 * i)
+        scene.collection.objects.link(empty)
+    grid = builders.mesh_object("Grid", [(x * 0.5 - 1.0, y * 0.5 + 1.5, 1.6) for x in range(5) for y in range(3)], [])
+    grid.instance_type = "VERTS"
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=2, radius=0.15, location=(0.0, 0.0, 0.0))
+    pebble = bpy.context.object
+    pebble.data.materials.append(builders.material("Green", "diffuse", (0.2, 0.7, 0.3)))
+    pebble.parent = grid
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
 SCENES = {
+    "instancing": instancing,
     "lights_point": lights_point,
     "lights_spot": lights_spot,
     "lights_sun": lights_sun,
     "lights_area": lights_area,
+    "lights_many": lights_many,
     "lights_visibility": lights_visibility,
     "smooth_normals": smooth_normals,
     "camera_orthographic": camera_orthographic,
+    "camera_framing": camera_framing,
     "camera_depth_of_field": camera_depth_of_field,
     "film_wide_filter": film_wide_filter,
     "film_transparent": film_transparent,

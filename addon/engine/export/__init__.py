@@ -13,10 +13,19 @@ from .world import export_world
 
 
 def export_film(scene) -> Film:
-    """Pixel filter (our settings; Cycles' defaults) and transparency (Blender's Film > Transparent)."""
+    """Pixel filter (our settings; Cycles' defaults), transparency (Blender's Film > Transparent) and the
+    render region (Output > Format > Render Region; Blender itself crops the saved image when asked)."""
     settings = scene.warptrace
-    return Film(filter_type=settings.pixel_filter_type, filter_width=float(settings.filter_width),
+    film = Film(filter_type=settings.pixel_filter_type, filter_width=float(settings.filter_width),
                 transparent=bool(scene.render.film_transparent))
+    r = scene.render
+    if r.use_border:
+        width, height = render_resolution(r)
+        x0, x1 = int(r.border_min_x * width), int(r.border_max_x * width)
+        y0, y1 = int(r.border_min_y * height), int(r.border_max_y * height)
+        film.region_x, film.region_y = x0, y0
+        film.region_width, film.region_height = max(x1 - x0, 1), max(y1 - y0, 1)
+    return film
 
 
 def export_scene(depsgraph, log: ErrorLog) -> Scene:
@@ -27,7 +36,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
     camera = export_camera(scene, depsgraph, log)
     origin = camera.to_world[:3, 3].copy()
     camera.to_world[:3, 3] = 0.0
-    meshes = export_meshes(depsgraph, origin, log)
+    meshes, instances = export_meshes(depsgraph, origin, log)
     vertices, triangles, triangle_material, triangle_object, corner_normals = meshes.arrays()
     materials = meshes.materials
     width, height = render_resolution(scene.render)
@@ -37,6 +46,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
         camera=camera,
         film=export_film(scene),
         lights=export_lights(depsgraph, origin, log),
+        instances=instances,
         vertices=vertices,
         triangles=triangles,
         triangle_material=triangle_material,

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import compat
 from ..errors import ErrorLog
+from ...kernels.scene import Instances
 from .materials import MaterialParams, export_material
 
 GEOMETRY_TYPES = frozenset({"MESH", "CURVE", "SURFACE", "FONT", "META"})
@@ -117,14 +118,59 @@ def slot_materials(ob, export: MeshExport, log: ErrorLog) -> np.ndarray:
     return np.array([export.material_index(m, log) for m in mats], np.int32)
 
 
-def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> MeshExport:
+INSTANCE_MIN_USES = 2
+"""A mesh drawn at least this often is kept once and instanced; one drawn once is flattened into the
+world-space mesh (one BVH traversal is cheaper than a top level and a bottom level)."""
+
+
+def build_instances(meshes: list[LocalMesh], uses: list[tuple[int, np.ndarray, np.ndarray, int]],
+                    origin: np.ndarray) -> Instances:
+    """``uses``: (mesh index, object-to-world matrix, slot-to-material table, object index) per instance."""
+    if not uses:
+        return Instances()
+    starts_v = np.cumsum([0] + [len(m.vertices) for m in meshes])
+    starts_t = np.cumsum([0] + [len(m.triangles) for m in meshes])
+    normals = None
+    if any(m.normals is not None for m in meshes):
+        normals = np.concatenate([m.normals if m.normals is not None else _face_normals(m) for m in meshes])
+    # Every table covers every slot its mesh uses (a slot past the object's last one takes that last one, as
+    # the flattened path clips it).
+    need = [int(m.slots.max()) + 1 if len(m.slots) else 1 for m in meshes]
+    tables = [np.concatenate([u[2], np.repeat(u[2][-1:], max(0, need[u[0]] - len(u[2])))]) for u in uses]
+    table_start = np.cumsum([0] + [len(t) for t in tables])[:-1]
+    transforms = np.stack([u[1] for u in uses]).astype(np.float64)
+    transforms[:, :3, 3] -= origin
+    return Instances(
+        vertices=np.concatenate([m.vertices for m in meshes]).astype(np.float32),
+        triangles=np.concatenate([m.triangles for m in meshes]).astype(np.int32),
+        triangle_slot=np.concatenate([m.slots for m in meshes]).astype(np.int32),
+        corner_normals=normals,
+        mesh_vertex_start=starts_v.astype(np.int64),
+        mesh_triangle_start=starts_t.astype(np.int64),
+        instance_mesh=np.array([u[0] for u in uses], np.int32),
+        instance_transform=transforms,
+        instance_material_start=table_start.astype(np.int32),
+        instance_materials=np.concatenate(tables).astype(np.int32),
+        instance_object=np.array([u[3] for u in uses], np.int32),
+    )
+
+
+def _face_normals(m: LocalMesh) -> np.ndarray:
+    p = m.vertices[m.triangles].astype(np.float64)
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face /= np.maximum(np.linalg.norm(face, axis=1, keepdims=True), 1e-30)
+    return np.repeat(face[:, None, :], 3, axis=1).astype(np.float32)
+
+
+def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> tuple[MeshExport, Instances]:
+    """The scene's geometry: meshes drawn once flattened into world space, meshes drawn often (and that do
+    not emit, so that next-event estimation sees every emitter) as instances."""
     export = MeshExport()
     cache: dict = {}
+    uses: dict = {}
     for inst in depsgraph.object_instances:
         ob = inst.object
-        if ob.type not in GEOMETRY_TYPES:
-            continue
-        if not inst.show_self:
+        if ob.type not in GEOMETRY_TYPES or not inst.show_self:
             continue
         key = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
         if key not in cache:
@@ -133,11 +179,25 @@ def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> MeshExport:
             except RuntimeError as e:  # to_mesh refuses some objects; one bad object never aborts a render
                 log.warn(f"object '{ob.name}' could not be converted to a mesh ({e}); skipped")
                 cache[key] = None
-        local = cache[key]
-        if local is None:
+        if cache[key] is None:
             continue
         # The instance's matrix is a reference that Blender reuses: copy it now.
         matrix = np.array(inst.matrix_world, np.float64)
         name = ob.name if not inst.is_instance else f"{ob.name} (instance)"
-        export.add(name, local, matrix, origin, slot_materials(ob, export, log))
-    return export
+        uses.setdefault(key, []).append((matrix, slot_materials(ob, export, log), name))
+
+    meshes: list[LocalMesh] = []
+    instance_uses = []
+    for key, drawn in uses.items():
+        local = cache[key]
+        emits = any(max(export.materials[m].emission) > 0 for _, table, _ in drawn for m in table)
+        if len(drawn) >= INSTANCE_MIN_USES and not emits:
+            mesh_index = len(meshes)
+            meshes.append(local)
+            for matrix, table, name in drawn:
+                export.object_names.append(name)
+                instance_uses.append((mesh_index, matrix, table, len(export.object_names) - 1))
+        else:
+            for matrix, table, name in drawn:
+                export.add(name, local, matrix, origin, table)
+    return export, build_instances(meshes, instance_uses, origin)

@@ -1,0 +1,143 @@
+"""One frame's samples spread over several devices (every CUDA GPU of a host, or CPU threads standing in for
+them), merged into the image one device would make.
+
+The unit of work is a chunk of sample indices: (first, count). Every sample's random numbers depend only on
+(seed, pixel, sample index) (sampling.pixel_rng), so rendering chunks [0, a) on one device and [a, b) on
+another and adding their films gives the same estimate as one device rendering [0, b): merging is a sum of
+the per-pixel sums, weighted by nothing but the sample counts themselves. A render farm can hand whole
+machines such chunks the same way (same seed, disjoint sample ranges) and merge with ``merge_films``.
+
+Each pass splits its samples in proportion to each device's measured speed, so that all devices finish
+together; progress, cancel and the time limit work unchanged (``render_progressive`` drives this renderer
+like a single one).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .renderer import Renderer
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class SampleChunk:
+    first: int
+    count: int
+
+
+def split_samples(first: int, count: int, weights: Sequence[float]) -> list[SampleChunk]:
+    """Contiguous chunks of [first, first + count) in proportion to ``weights`` (largest remainders)."""
+    w = np.maximum(np.asarray(weights, np.float64), 0.0)
+    if w.sum() <= 0:
+        w = np.ones(len(w))
+    exact = count * w / w.sum()
+    sizes = np.floor(exact).astype(int)
+    for i in np.argsort(-(exact - sizes))[: count - sizes.sum()]:
+        sizes[i] += 1
+    starts = first + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    return [SampleChunk(int(s), int(n)) for s, n in zip(starts, sizes)]
+
+
+class MergedFilm:
+    """The films of several devices seen as one (same interface as :class:`film.Film` for reading)."""
+
+    def __init__(self, films: list):
+        self.films = films
+        self.width, self.height = films[0].width, films[0].height
+        self.transparent = films[0].transparent
+
+    @property
+    def samples(self) -> int:
+        return sum(f.samples for f in self.films)
+
+    def _sums(self):
+        total = sum(f.sum.numpy().astype(np.float64) for f in self.films).reshape(self.height, self.width, 4)
+        total_sq = sum(f.sum_sq.numpy().astype(np.float64) for f in self.films).reshape(self.height, self.width, 3)
+        return total, total_sq
+
+    def mean(self) -> np.ndarray:
+        return self._sums()[0][..., :3] / max(self.samples, 1)
+
+    def alpha(self) -> np.ndarray:
+        return self._sums()[0][..., 3] / max(self.samples, 1)
+
+    def variance_of_mean(self) -> np.ndarray:
+        n = self.samples
+        if n < 2:
+            return np.full((self.height, self.width, 3), np.inf)
+        total, total_sq = self._sums()
+        mean = total[..., :3] / n
+        return np.maximum(total_sq - total[..., :3] * mean, 0.0) / (n - 1) / n
+
+    def rgba(self) -> np.ndarray:
+        out = (self._sums()[0] / max(self.samples, 1)).astype(np.float32)
+        if not self.transparent or self.samples == 0:
+            out[..., 3] = 1.0
+        return out
+
+    def num_bad_samples(self) -> int:
+        return sum(f.num_bad_samples() for f in self.films)
+
+
+def merge_films(films: list) -> MergedFilm:
+    """Films that rendered disjoint sample chunks of one frame, as one film."""
+    return MergedFilm(films)
+
+
+class MultiDeviceRenderer:
+    """A Renderer per device; :meth:`add_samples` splits each pass between them by their measured speed."""
+
+    def __init__(self, scene: Scene, devices: Sequence[str], max_bounces: int = 8, seed: int = 0,
+                 threads_per_device: int | None = None):
+        self.renderers = [Renderer(scene, device=d, max_bounces=max_bounces, seed=seed,
+                                   threads=threads_per_device) for d in devices]
+        self.devices = list(devices)
+        self.film = MergedFilm([r.film for r in self.renderers])
+        self.scene = self.renderers[0].scene
+        self.warnings = self.renderers[0].warnings
+        self.region = self.renderers[0].region
+        self.device = ", ".join(self.devices)
+        self.seconds_per_sample = np.zeros(len(devices))
+        """Measured per device, for the next split (0 until measured: an even split)."""
+        self._pool = ThreadPoolExecutor(len(devices))
+        self._next_sample = 0
+
+    def add_samples(self, count: int) -> None:
+        if count <= 0:
+            return
+        measured = self.seconds_per_sample > 0
+        weights = np.where(measured, 1.0 / np.where(measured, self.seconds_per_sample, 1.0), 1.0)
+        if measured.any() and not measured.all():
+            weights[~measured] = weights[measured].mean()
+        chunks = split_samples(self._next_sample, count, weights)
+
+        def run(i: int) -> float:
+            import time
+
+            t = time.perf_counter()
+            self.renderers[i].add_samples(chunks[i].count, first=chunks[i].first)
+            return time.perf_counter() - t
+
+        times = list(self._pool.map(run, range(len(self.renderers))))
+        for i, (chunk, dt) in enumerate(zip(chunks, times)):
+            if chunk.count > 0:
+                rate = dt / chunk.count
+                old = self.seconds_per_sample[i]
+                self.seconds_per_sample[i] = rate if old == 0 else 0.5 * (old + rate)
+        self._next_sample += count
+
+    def close(self) -> None:
+        for r in self.renderers:
+            r.close()
+        self._pool.shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

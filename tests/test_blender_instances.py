@@ -1,0 +1,51 @@
+"""10,000 instances of a 10,000-triangle mesh fit in memory and render: the mesh is kept once."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+pytest.importorskip("bpy")
+
+import numpy as np  # noqa: E402
+
+from addon.engine.errors import ErrorLog  # noqa: E402
+from addon.engine.export import export_scene  # noqa: E402
+from tests.blender_helpers import render_to_exr  # noqa: E402
+from tests.test_kernels_memory import host_rss_bytes  # noqa: E402
+
+pytestmark = pytest.mark.usefixtures("bpy_addon")
+
+
+def test_ten_thousand_instances_of_ten_thousand_triangles(bpy_addon, tmp_path):
+    bpy = bpy_addon
+    from blend_scenes import builders
+
+    scene = builders.empty_scene(32, 32)
+    builders.set_world_colour(scene.world, (1.0, 1.0, 1.0), 1.0)
+    grid = builders.mesh_object("Grid", [(x * 1.0, y * 1.0, 0.0) for x in range(100) for y in range(100)], [])
+    grid.instance_type = "VERTS"
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=102, ring_count=51, radius=0.4)
+    ball = bpy.context.object
+    ball.parent = grid
+    tris_per_ball = sum(len(p.vertices) - 2 for p in ball.data.polygons)
+    assert tris_per_ball >= 10000
+    builders.camera((49.5, -30.0, 40.0), (50.0, 0.0, 0.0), lens=35.0)
+
+    before = host_rss_bytes()
+    t = time.perf_counter()
+    exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
+    seconds = time.perf_counter() - t
+    # The instanced original is drawn too (as the depsgraph, and Cycles, have it).
+    assert len(exported.instances) >= 10000 and exported.instances.num_meshes == 1
+    assert exported.num_triangles == 0 and len(exported.instances.triangles) == tris_per_ball
+    scene.warptrace.samples = 4
+    image = render_to_exr(bpy, str(tmp_path / "instances.exr"))
+    grown = host_rss_bytes() - before
+    flattened = 10000 * tris_per_ball * (3 * 12 + 4)  # what the triangles alone would take, flattened
+    print(f"\nMEASURED 10,000 instances of {tris_per_ball} triangles: export {seconds:.2f} s, memory grew by "
+          f"{grown / 1e6:.0f} MB (flattened triangles alone would take {flattened / 1e9:.1f} GB)")
+    assert np.all(np.isfinite(image))
+    assert 0.05 < image[..., :3].mean() < 1.0  # balls against a white world: lit, not black, not all sky
+    assert grown < flattened / 20

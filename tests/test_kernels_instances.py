@@ -1,0 +1,91 @@
+"""Instancing: a scene drawn through instances renders as the same scene flattened into one mesh."""
+
+from __future__ import annotations
+
+
+import numpy as np
+
+from addon.kernels import Renderer, Scene, render_progressive
+from addon.kernels.scene import Instances
+from tests.analytic_scenes import look_at_camera, uv_sphere
+from tests.stats import assert_agrees
+
+
+def spheres_scene(instanced: bool) -> Scene:
+    """A floor and a light quad (flattened), and nine spheres: three meshes (one smooth), three instances
+    each, with per-instance materials, rotation and non-uniform scale."""
+    floor_v = np.array([[-6, -6, 0], [6, -6, 0], [6, 6, 0], [-6, 6, 0]], np.float32)
+    lamp_v = np.array([[-1, -1, 4], [1, -1, 4], [1, 1, 4], [-1, 1, 4]], np.float32)
+    base_v = np.vstack([floor_v, lamp_v])
+    base_t = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6]], np.int32)
+    base_m = np.array([0, 0, 1, 1], np.int32)
+    meshes = [uv_sphere(0.5, 8, 12), uv_sphere(0.6, 6, 6), uv_sphere(0.4, 12, 16)]
+    normals = [None, None, None]
+    v2, t2 = meshes[2]
+    n2 = v2 / np.linalg.norm(v2, axis=1, keepdims=True)
+    normals[2] = n2[t2].astype(np.float32)
+    transforms, mesh_of, tables = [], [], []
+    for k in range(9):
+        m = np.eye(4)
+        a = 0.7 * k
+        rot = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        m[:3, :3] = rot @ np.diag([1.0, 1.0 + 0.2 * (k % 3), 1.0])
+        m[:3, 3] = [-3 + 3 * (k % 3), -3 + 3 * (k // 3), 0.7]
+        transforms.append(m)
+        mesh_of.append(k % 3)
+        tables.append([2 + (k % 2)])
+    cam = look_at_camera((0, -9, 6), (0, 0, 0.5), fov_deg=50)
+    albedo = [[0.7, 0.7, 0.7], [0, 0, 0], [0.8, 0.3, 0.2], [0.2, 0.5, 0.8]]
+    emission = [[0, 0, 0], [20, 20, 20], [0, 0, 0], [0, 0, 0]]
+    if instanced:
+        vs = np.cumsum([0] + [len(v) for v, _ in meshes])
+        ts = np.cumsum([0] + [len(t) for _, t in meshes])
+        face = [np.repeat((np.cross(v[t][:, 1] - v[t][:, 0], v[t][:, 2] - v[t][:, 0]) /
+                           np.linalg.norm(np.cross(v[t][:, 1] - v[t][:, 0], v[t][:, 2] - v[t][:, 0]), axis=1,
+                                          keepdims=True))[:, None], 3, axis=1) for v, t in meshes]
+        inst = Instances(
+            vertices=np.vstack([v for v, _ in meshes]), triangles=np.vstack([t for _, t in meshes]),
+            triangle_slot=np.zeros(ts[-1], np.int32),
+            corner_normals=np.vstack([normals[i] if normals[i] is not None else face[i] for i in range(3)]),
+            mesh_vertex_start=vs, mesh_triangle_start=ts, instance_mesh=np.array(mesh_of, np.int32),
+            instance_transform=np.array(transforms), instance_material_start=np.arange(9, dtype=np.int32),
+            instance_materials=np.array([t[0] for t in tables], np.int32), instance_object=np.zeros(9, np.int32))
+        return Scene(width=48, height=32, camera=cam, vertices=base_v, triangles=base_t, triangle_material=base_m,
+                     material_albedo=albedo, material_emission=emission, instances=inst,
+                     corner_normals=np.repeat(np.array([0, 0, 1.0], np.float32)[None, None], 4, 0).repeat(3, 1))
+    verts, tris, mats, cn = [base_v], [base_t], [base_m], [np.repeat(np.array([0, 0, 1.0])[None, None], 4, 0).repeat(3, 1)]
+    offset = len(base_v)
+    for k in range(9):
+        v, t = meshes[mesh_of[k]]
+        m = transforms[k]
+        verts.append((v @ m[:3, :3].T + m[:3, 3]).astype(np.float32))
+        tris.append(t + offset)
+        offset += len(v)
+        mats.append(np.full(len(t), tables[k][0], np.int32))
+        n = normals[mesh_of[k]] if normals[mesh_of[k]] is not None else None
+        if n is None:
+            p = verts[-1][t]
+            f = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+            n = np.repeat((f / np.linalg.norm(f, axis=1, keepdims=True))[:, None], 3, axis=1)
+        else:
+            inv_t = np.linalg.inv(m[:3, :3]).T
+            n = n.reshape(-1, 3) @ inv_t.T
+            n = (n / np.linalg.norm(n, axis=1, keepdims=True)).reshape(-1, 3, 3)
+        cn.append(n)
+    return Scene(width=48, height=32, camera=cam, vertices=np.vstack(verts), triangles=np.vstack(tris),
+                 triangle_material=np.concatenate(mats), material_albedo=albedo, material_emission=emission,
+                 corner_normals=np.vstack(cn).astype(np.float32))
+
+
+def test_instances_render_as_the_flattened_scene(device):
+    images = []
+    for instanced, seed in ((True, 1), (False, 2)):
+        with Renderer(spheres_scene(instanced), device=device, max_bounces=4, seed=seed) as r:
+            assert r.features.instances == instanced
+            render_progressive(r, samples=128)
+            images.append(r.film.mean()[::-1])
+    assert np.all(np.isfinite(images[0]))
+    z = assert_agrees(images[0], images[1], grid=4, what="instanced vs flattened")
+    print(f"\nMEASURED instances vs flattened on {device}: image mean "
+          f"{(images[0].mean() / images[1].mean() - 1) * 100:+.2f} %, largest region |z| "
+          f"{max(np.abs(v).max() for v in z.values()):.2f}")
