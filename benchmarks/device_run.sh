@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # What one call of the device tool runs on the GPU machine (after warp-lang is installed into /tmp/site, see
-# ../shared/tools/device-warp.sh): the kernel tests on cpu and cuda:0, then the Cornell box benchmark.
+# ../shared/tools/device-warp.sh): the kernel tests on cuda:0 (the CPU ones run here), then benchmarks.
 # Needs .gpu/cornell_box.npz (benchmarks/render_blend.py ... --npz) and, if the machine lacks pytest,
 # .gpu/wheels/ with its wheels. If .gpu/old/ holds an older checkout's addon/ and benchmarks/, it is timed
 # too, alternating with this one, for a same-machine comparison. Results go to $OUT.
@@ -10,7 +10,7 @@ OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
-python3 -m pytest -q -s -p no:cacheprovider tests 2>&1 | tee "$OUT/pytest.log" | grep -E "MEASURED.*cuda|passed|failed|Error" | tail -n 40
+python3 -m pytest -q -s -p no:cacheprovider tests -k "cuda" 2>&1 | tee "$OUT/pytest.log" | grep -E "MEASURED.*cuda|passed|failed|Error" | tail -n 40
 for spec in "128 256" "1024 1024"; do
   set -- $spec
   for rep in 1 2; do
