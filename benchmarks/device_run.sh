@@ -11,9 +11,9 @@ mkdir -p "$OUT"
 python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
 python3 -m pytest -q -s -p no:cacheprovider tests -k "cuda" 2>&1 | tee "$OUT/pytest.log" | grep -E "MEASURED.*cuda|passed|failed|Error" | tail -n 40
-for spec in "128 256" "1024 1024"; do
+for spec in "1024 1024"; do
   set -- $spec
-  for rep in 1 2; do
+  for rep in 1; do
     if [ -d .gpu/old ]; then
       (cd .gpu/old && python3 benchmarks/render_npz.py ../cornell_box_old.npz --device cuda:0 --samples "$1" --size "$2" | sed 's/^/OLD /')
     fi
@@ -21,5 +21,4 @@ for spec in "128 256" "1024 1024"; do
       --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
   done
 done
-python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cpu --samples 32 --size 256 --json "$OUT/bench.jsonl"
 python3 benchmarks/render_npz.py .gpu/lights_many.npz --device cuda:0 --samples 256 --size 1024 --json "$OUT/bench.jsonl"
