@@ -25,7 +25,7 @@ def test_world_space_modifiers_and_material_slots(bpy_addon):
     bpy = bpy_addon
     from blend_scenes import builders
 
-    scene = builders.empty_scene(32, 16)
+    builders.empty_scene(32, 16)
     cam = builders.camera((1.0, 2.0, 3.0), (90.0, 0.0, 0.0))
     red = builders.material("Red", "diffuse", (1.0, 0.0, 0.0))
     lamp = builders.material("Lamp", "emission", (1.0, 0.5, 0.25), strength=4.0)

@@ -3,7 +3,6 @@ long accumulation, and the extremes of image size."""
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest

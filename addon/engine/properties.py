@@ -1,6 +1,5 @@
 """Render settings, ``scene.warptrace``: a PropertyGroup that attaches itself in ``register``."""
 
-from __future__ import annotations
 
 import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty

@@ -14,20 +14,21 @@ from __future__ import annotations
 import warp as wp
 
 from .offset import GAMMA_7, SQRT_3, max_abs
+from .scene import LIGHT_FLAGS, LIGHT_KINDS
 from .sampling import basis_to_world, sample_concentric_disk
 
-POINT = wp.constant(0)
-SPOT = wp.constant(1)
-SUN = wp.constant(2)
-AREA_RECT = wp.constant(3)
-AREA_ELLIPSE = wp.constant(4)
+POINT = wp.constant(LIGHT_KINDS["POINT"])
+SPOT = wp.constant(LIGHT_KINDS["SPOT"])
+SUN = wp.constant(LIGHT_KINDS["SUN"])
+AREA_RECT = wp.constant(LIGHT_KINDS["AREA_RECT"])
+AREA_ELLIPSE = wp.constant(LIGHT_KINDS["AREA_ELLIPSE"])
 
-VISIBLE_CAMERA = wp.constant(1)
+VISIBLE_CAMERA = wp.constant(LIGHT_FLAGS["VISIBLE_CAMERA"])
 """Camera rays see the light (Object > Visibility > Camera)."""
-HITTABLE = wp.constant(2)
+HITTABLE = wp.constant(LIGHT_FLAGS["HITTABLE"])
 """BSDF rays hit it and MIS combines them with next-event estimation (Cycles: multiple importance on and a
 light with extent)."""
-VISIBLE_DIFFUSE = wp.constant(4)
+VISIBLE_DIFFUSE = wp.constant(LIGHT_FLAGS["VISIBLE_DIFFUSE"])
 """It lights diffuse surfaces (Object > Visibility > Diffuse)."""
 
 TWO_PI = wp.constant(6.283185307179586)

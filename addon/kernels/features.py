@@ -8,9 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import LIGHT_KINDS, Scene
-
-_VISIBLE_CAMERA, _HITTABLE = 1, 2
+from .scene import LIGHT_FLAGS, LIGHT_KINDS, Scene
 
 
 @dataclass(frozen=True)
@@ -45,7 +43,7 @@ def features_of(scene: Scene) -> Features:
 
 
 def _meetable(scene: Scene) -> np.ndarray:
-    return (scene.lights.flags & (_VISIBLE_CAMERA | _HITTABLE)) != 0
+    return (scene.lights.flags & (LIGHT_FLAGS["VISIBLE_CAMERA"] | LIGHT_FLAGS["HITTABLE"])) != 0
 
 
 def hittable_with_extent(scene: Scene) -> np.ndarray:

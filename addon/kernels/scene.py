@@ -77,6 +77,8 @@ class Film:
 
 
 LIGHT_KINDS = {"POINT": 0, "SPOT": 1, "SUN": 2, "AREA_RECT": 3, "AREA_ELLIPSE": 4}
+LIGHT_FLAGS = {"VISIBLE_CAMERA": 1, "HITTABLE": 2, "VISIBLE_DIFFUSE": 4}
+"""Bits of ``Lights.flags``: seen by camera rays; hit by BSDF rays and combined by MIS; lights diffuse surfaces."""
 
 
 def _zeros(*shape, dtype=np.float32):
@@ -91,7 +93,7 @@ class Lights:
     kind: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
     """(K,) LIGHT_KINDS value."""
     flags: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
-    """(K,) bit 1: visible to the camera; 2: hit by BSDF rays (MIS); 4: lights diffuse surfaces."""
+    """(K,) LIGHT_FLAGS bits."""
     soft_falloff: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
     position: np.ndarray = field(default_factory=_zeros(0, 3))
     direction: np.ndarray = field(default_factory=_zeros(0, 3))

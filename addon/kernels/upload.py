@@ -9,12 +9,12 @@ import warp as wp
 
 from .camera import CameraParams, camera_params
 from .device import init_warp
-from .analytic_lights import VISIBLE_DIFFUSE, AnalyticLight
+from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns
 from .integrator import LightSet, Materials
 from .traversal import Geometry, InstanceSet
 from .lights import LUMINANCE, LightSelection, build_light_selection
-from .scene import LIGHT_KINDS, Lights
+from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
 from .scene import Scene
 from .validate import triangle_areas
 
@@ -145,7 +145,7 @@ def analytic_powers(scene: Scene) -> np.ndarray:
     power = np.where(kind == LIGHT_KINDS["SUN"], irradiance * np.pi * scene_radius(scene) ** 2, power)
     area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
     power = np.where(area, lum * np.pi * L.area.astype(np.float64), power)
-    return np.where((L.flags & VISIBLE_DIFFUSE) != 0, power, 0.0)
+    return np.where((L.flags & LIGHT_FLAGS["VISIBLE_DIFFUSE"]) != 0, power, 0.0)
 
 
 def analytic_structs(L: Lights, pmf: np.ndarray) -> list:

@@ -18,12 +18,12 @@ import math
 
 import numpy as np
 
-from ...kernels.scene import LIGHT_KINDS, Lights
+from ...kernels.scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
 from .. import compat
 from ..errors import ErrorLog
 from .materials import linked_node, socket_value
 
-VISIBLE_CAMERA, HITTABLE, VISIBLE_DIFFUSE = 1, 2, 4
+VISIBLE_CAMERA, HITTABLE, VISIBLE_DIFFUSE = (LIGHT_FLAGS[k] for k in ("VISIBLE_CAMERA", "HITTABLE", "VISIBLE_DIFFUSE"))
 
 
 def light_strength(light, log: ErrorLog) -> np.ndarray:
