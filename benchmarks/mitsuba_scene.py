@@ -14,29 +14,31 @@ What maps to what (warptrace's conventions are in addon/kernels/scene.py and ana
   to_world is warptrace's with the X and Z axes negated (a 180° turn about Y: not mirrored). Clipping is by
   planes in both. Shift and non-square pixels raise NotImplementedError.
 - Film: ``hdrfilm`` with a ``box`` filter (Mitsuba's is one pixel wide, as warptrace's box of width 1; other
-  widths warn and become 1 px). Mitsuba has no Blackman-Harris filter: that one becomes a ``gaussian`` of the same standard
-  deviation (a warning says so), which gives the same image mean but not the same per-pixel blur; set
-  ``scene.film.filter_type = 'BOX'`` on both sides to compare pixels. Mitsuba splats samples through its
+  widths warn and become 1 px). Mitsuba has no Blackman-Harris filter: that one becomes a ``gaussian`` of the
+  same standard deviation (a warning says so), which gives the same image mean but not the same per-pixel
+  blur; set ``scene.film.filter_type = 'BOX'`` (width 1) on both sides to compare pixels. Mitsuba splats samples through its
   filter where warptrace importance-samples it: same expectation, different noise. A render region becomes
   the film's crop window. Transparent film raises NotImplementedError.
 - Materials: one Mitsuba ``mesh`` per material, ``twosided`` ``diffuse`` (warptrace's Lambertian is
   two-sided), flat unless the scene has corner normals (then the triangles are unshared and the normals
   become vertex normals).
 - Mesh emission: warptrace's is *two-sided*; Mitsuba's ``area`` emitter is one-sided (it emits on the side
-  of the face normal). By default (``emission_side='camera'``) each emissive triangle is turned to face the
-  camera's side of its plane, which is where the benchmark scenes need the light (the Cornell box's ceiling
-  light is stored facing up, into the void, and is turned down); the other side's emission is lost, so
-  scenes where both sides light something differ (e.g. lights_many's glow wall also lights the back wall
-  0.1 behind it in warptrace). ``emission_side='stored'`` keeps the winding as exported.
+  of the face normal). By default (in JIT variants) a small Python emitter here emits the same radiance from
+  both sides, which matches warptrace exactly. ``emission_side='camera'`` uses Mitsuba's ``area`` instead,
+  each emissive triangle turned to face the camera's side of its plane (the Cornell box's ceiling light is
+  stored facing up, into the void; turned down it matches), losing the other side's light;
+  ``emission_side='stored'`` keeps the exported winding.
 - Light objects: point of radius 0 -> ``point`` (intensity = the radiance field); sphere (radius > 0, no soft
   falloff) -> ``sphere`` with an ``area`` emitter of the same radiance; sun of angle 0 -> ``directional``
   (irradiance); area rectangle -> ``rectangle`` and area ellipse -> ``disk``, both scaled by axis_u/axis_v,
   emitting one-sided along ``direction``. In warptrace lights never block rays and reflect nothing; Mitsuba's
-  light shapes are opaque, black surfaces (rays that hit their back or pass them are stopped). Spots, suns
-  with an angle, and lights hidden from the camera (if they have extent) or from diffuse rays raise
-  NotImplementedError. Soft-falloff points (a disk facing the shading point) raise NotImplementedError
-  unless ``soft_falloff='point'``: a point light of intensity radiance x πr², exact in the far field and
-  within (3/4)(r/d)² at distance d (0.75% at d = 10r); camera-invisible like warptrace's, non-blocking.
+  light shapes are opaque, black surfaces (they stop the rays that hit them, from either side), which shows
+  in indirect light near them. Soft-falloff points (Cycles 4.1+: a disk facing the shading point) become one
+  Python emitter that samples warptrace's disk (``soft_falloff='disk'``, JIT variants only): exact,
+  non-blocking and camera-invisible; ``soft_falloff='point'`` approximates them by point lights of intensity
+  radiance x πr² (within (3/4)(r/d)² at distance d, wrong where a light grazes a surface). Spots, suns with an
+  angle, lights hidden from diffuse rays, and lights whose camera visibility Mitsuba would get wrong while
+  they may be in view (hidden spheres and area lights, visible soft-falloff disks) raise NotImplementedError.
 - World: a ``constant`` emitter of ``world_radiance`` (omitted when black).
 - Instances: one ``shapegroup`` per (mesh, material table) and an ``instance`` per transform. Emissive
   instanced materials raise NotImplementedError (Mitsuba cannot instance emitters).
@@ -67,10 +69,10 @@ import mitsuba as mi  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from addon.kernels.scene import LIGHT_KINDS, Scene  # noqa: E402
+from addon.kernels.scene import LIGHT_FLAGS, LIGHT_KINDS, Scene  # noqa: E402
 from addon.kernels.validate import sanitize_scene  # noqa: E402
 
-VISIBLE_CAMERA, HITTABLE, VISIBLE_DIFFUSE = 1, 2, 4
+VISIBLE_CAMERA, VISIBLE_DIFFUSE = LIGHT_FLAGS["VISIBLE_CAMERA"], LIGHT_FLAGS["VISIBLE_DIFFUSE"]
 
 # Mitsuba's camera: +Z forward, +X to the image's left, +Y up; warptrace's: -Z forward, +X right, +Y up.
 _FLIP_XZ = np.diag([-1.0, 1.0, -1.0, 1.0])
@@ -209,7 +211,6 @@ def _emitter_classes():
 
     _PLUGINS[variant] = (TwoSidedArea, FacingDisks)
     return _PLUGINS[variant]
-
 
 
 def _rgb(value) -> dict:
@@ -484,16 +485,20 @@ def _lights(scene: Scene, soft_falloff: str) -> dict:
 
 
 def to_mitsuba_dict(scene: Scene, spp: int, max_bounces: int, variant_hint: str = "llvm_ad_rgb", *, seed: int = 0,
-                    emission_side: str = "two-sided", soft_falloff: str = "disk") -> dict:
+                    emission_side: str = "auto", soft_falloff: str = "disk") -> dict:
     """The Mitsuba scene dictionary of ``scene`` (see the module docstring for the mapping and its limits).
 
     ``variant_hint`` is made the active Mitsuba variant (the meshes and emitters are built in it).
     ``emission_side``: 'two-sided' (warptrace's mesh emission, by a Python emitter), or Mitsuba's one-sided
-    ``area`` with emissive triangles turned towards the camera ('camera') or kept as stored ('stored').
+    ``area`` with emissive triangles turned towards the camera ('camera') or kept as stored ('stored'); 'auto'
+    is 'two-sided' in JIT variants and 'camera' in scalar ones, where Python plugins run once per sample
+    (the Cornell box at 64², 1024 spp: 215 s instead of a few).
     ``soft_falloff``: 'disk' (warptrace's facing disk, by a Python emitter), 'point' (a point light of
     intensity radiance x πr²) or 'error'.
     """
     _use_variant(variant_hint)
+    if emission_side == "auto":
+        emission_side = "camera" if mi.variant().startswith("scalar") else "two-sided"
     scene, notes = sanitize_scene(scene)
     for note in notes:
         warnings.warn(f"warptrace's sanitize_scene: {note}", stacklevel=2)
@@ -543,7 +548,7 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--box", action="store_true", help="box filter of width 1 instead of the scene's")
     ap.add_argument("--soft-falloff", default="disk", choices=["disk", "point", "error"])
-    ap.add_argument("--emission-side", default="two-sided", choices=["two-sided", "camera", "stored"])
+    ap.add_argument("--emission-side", default="auto", choices=["auto", "two-sided", "camera", "stored"])
     ap.add_argument("--warmup", action="store_true", help="render once untimed first (kernel compilation)")
     ap.add_argument("--out", help="save the image (row 0 at the bottom) to this .npy")
     args = ap.parse_args(argv)
