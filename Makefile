@@ -5,6 +5,7 @@
 #   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
 #   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes; fidelity-refs: those only)
 #   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
+#   make bench       speed against error: warptrace, Cycles and Mitsuba 3 (benchmarks/results/)
 
 SHELL := /bin/bash
 PY313 ?= $(firstword $(wildcard $(shell pyenv root 2>/dev/null)/versions/3.13*/bin/python3) $(shell command -v python3.13))
@@ -12,7 +13,7 @@ PY311 ?= $(firstword $(shell command -v python3.11) $(shell command -v python3))
 BLENDER ?= $(shell command -v blender)
 PYTEST_ARGS ?=
 
-.PHONY: render test test-slow test-bpy50 refs fidelity-refs fidelity-scenes scenes clean
+.PHONY: render test test-slow test-bpy50 refs fidelity-refs fidelity-scenes scenes bench clean
 
 .venv/ready: requirements.txt
 	@test -n "$(PY313)" || { echo "Python 3.13 is needed for bpy 5.3 (pyenv install 3.13)"; exit 1; }
@@ -65,6 +66,16 @@ scenes:
 # Fidelity scenes use Blender 4.1+ light settings: built with the main target's bpy (5.3).
 fidelity-scenes: .venv/ready
 	.venv/bin/python blend_scenes/fidelity/build_fidelity_scenes.py
+
+# Speed against error, warptrace vs Cycles vs Mitsuba 3 (tens of minutes; not part of make test).
+.venv/bench-ready: .venv/ready requirements-bench.txt
+	.venv/bin/pip install -q -r requirements-bench.txt
+	dpkg -s libllvm19 >/dev/null 2>&1 || apt-get install -y -q libllvm19
+	touch $@
+
+bench: .venv/bench-ready
+	.venv/bin/python blend_scenes/bench/build_bench_scenes.py
+	.venv/bin/python benchmarks/bench.py $(BENCH_ARGS)
 
 clean:
 	rm -rf out .pytest_cache

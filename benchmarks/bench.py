@@ -1,0 +1,253 @@
+"""Speed against error: warptrace, Cycles and Mitsuba 3 on the same scenes, in one run, side by side.
+
+    make bench                     (builds the scenes, installs Mitsuba and matplotlib, runs this)
+    .venv/bin/python benchmarks/bench.py [--scenes cornell sun_room] [--budgets 0.5 1 2 4] [--ref-spp 2048]
+
+For each scene of blend_scenes/bench/ (at its 96 x 96 resolution):
+- a converged reference: Cycles at ``--ref-spp`` samples (cached in benchmarks/results/ref_<scene>.exr);
+- for each time budget, each renderer's image: warptrace and Cycles through bpy's render call with their
+  time limits (CPU, Cycles' settings matched as in benchmarks/render_cycles_reference.py), Mitsuba 3
+  (``llvm_ad_rgb``, the same triangles and camera through benchmarks/mitsuba_scene.py) at the sample count
+  that fits the budget; the seconds are the wall clock of the whole render call;
+- relMSE = mean((x - r)² / (r² + 0.01)) over pixels and channels, and efficiency = 1 / (relMSE x seconds).
+Also: export and BVH seconds, first-pixel time (cold and warm kernel cache), samples per second.
+Writes benchmarks/results/bench.json, bench.png (log-log error against time per scene) and bench.md (the
+summary table the README shows), with a progress line as it goes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+import bpy  # noqa: E402
+
+import addon  # noqa: E402
+from addon.engine.errors import ErrorLog  # noqa: E402
+from addon.engine.export import export_scene  # noqa: E402
+from addon.engine.final_render import last_render  # noqa: E402
+from addon.kernels import Renderer  # noqa: E402
+from benchmarks.exr import read_exr, write_exr  # noqa: E402
+from benchmarks.render_cycles_reference import configure_cycles  # noqa: E402
+
+RESULTS = os.path.join(ROOT, "benchmarks", "results")
+SCENES = ["cornell", "sun_room", "million", "instanced", "many_lights"]
+MITSUBA_MAX_INSTANCES = 500
+
+
+def progress(text: str) -> None:
+    print(f"[bench {time.strftime('%H:%M:%S')}] {text}", flush=True)
+
+
+def rel_mse(image: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.mean((image - ref) ** 2 / (ref**2 + 0.01)))
+
+
+def open_scene(name: str):
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "bench", f"{name}.blend"))
+    return bpy.context.scene
+
+
+def render_to_rgb(scene, path: str) -> tuple[np.ndarray, float]:
+    settings = scene.render.image_settings
+    settings.file_format = "OPEN_EXR"
+    settings.color_depth = "32"
+    scene.render.use_file_extension = False
+    scene.render.filepath = path
+    t = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    seconds = time.perf_counter() - t
+    ch = read_exr(path)
+    return np.stack([ch[c] for c in "RGB"], axis=-1), seconds
+
+
+def cycles_render(name: str, budget: float | None, samples: int, tmp: str, seed: int = 0):
+    scene = open_scene(name)
+    ours = scene.warptrace
+    configure_cycles(scene, samples, ours.max_bounces, seed, ours.pixel_filter_type, ours.filter_width)
+    scene.cycles.time_limit = budget or 0.0
+    return render_to_rgb(scene, os.path.join(tmp, "cycles.exr"))
+
+
+def warptrace_render(name: str, budget: float, tmp: str, seed: int = 0):
+    scene = open_scene(name)
+    scene.render.engine = "WARPTRACE"
+    scene.warptrace.samples = 1 << 24
+    scene.warptrace.time_limit = budget
+    scene.warptrace.seed = seed
+    scene.warptrace.device = "CPU"
+    image, seconds = render_to_rgb(scene, os.path.join(tmp, "warptrace.exr"))
+    return image, seconds, int(last_render.get("samples", 0))
+
+
+def reference(name: str, ref_spp: int, tmp: str) -> np.ndarray:
+    path = os.path.join(RESULTS, f"ref_{name}.exr")
+    if os.path.exists(path):
+        ch = read_exr(path)
+        return np.stack([ch[c] for c in "RGB"], axis=-1)
+    progress(f"{name}: Cycles reference at {ref_spp} samples (cached for later runs)")
+    image, seconds = cycles_render(name, None, ref_spp, tmp, seed=101)
+    write_exr(path, {c: image[..., i] for i, c in enumerate("RGB")})
+    progress(f"{name}: reference took {seconds:.0f} s")
+    return image
+
+
+def scene_stats(name: str) -> dict:
+    """Export, BVH and first-pixel times of warptrace, and the scene's size."""
+    scene = open_scene(name)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    t = time.perf_counter()
+    exported = export_scene(depsgraph, ErrorLog())
+    export_s = time.perf_counter() - t
+    t = time.perf_counter()
+    r = Renderer(exported, device="cpu", max_bounces=scene.warptrace.max_bounces)
+    setup_s = time.perf_counter() - t
+    t = time.perf_counter()
+    r.add_samples(1)
+    first_pixel_s = time.perf_counter() - t
+    r.close()
+    triangles = int(exported.num_triangles + len(exported.instances.triangles))
+    drawn = int(exported.num_triangles + sum(
+        int(exported.instances.mesh_triangle_start[m + 1] - exported.instances.mesh_triangle_start[m])
+        for m in exported.instances.instance_mesh))
+    return {"export_s": export_s, "sanitize_bvh_upload_s": setup_s, "first_pass_1spp_s": first_pixel_s,
+            "triangles_stored": triangles, "triangles_drawn": drawn, "lights": len(exported.lights),
+            "width": exported.width, "height": exported.height}
+
+
+def mitsuba_ladder(name: str, budgets: list[float], bounces: int) -> list[dict]:
+    from addon.kernels.scene import Scene
+    from benchmarks.mitsuba_scene import render_mitsuba
+
+    scene = open_scene(name)
+    exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
+    with tempfile.TemporaryDirectory() as tmp:
+        exported.save_npz(os.path.join(tmp, "s.npz"))
+        exported = Scene.load_npz(os.path.join(tmp, "s.npz"))
+    del scene
+    if len(exported.instances) > MITSUBA_MAX_INSTANCES:
+        # Measured here: llvm_ad_rgb spent over 10 minutes on the 2,500-instance scene without finishing.
+        raise NotImplementedError(f"{len(exported.instances)} instances: Mitsuba's llvm_ad_rgb did not finish "
+                                  "loading and rendering them in 10 minutes on this machine")
+    # One small render to warm up Mitsuba's JIT and measure seconds per sample.
+    _, t1 = render_mitsuba(exported, 4, bounces, warmup=True)
+    per_spp = max(t1 / 4, 1e-4)
+    out = []
+    for b in budgets:
+        spp = max(1, int(b / per_spp))
+        image, seconds = render_mitsuba(exported, spp, bounces, seed=len(out))
+        per_spp = 0.5 * (per_spp + seconds / spp)
+        out.append({"budget": b, "spp": spp, "seconds": seconds, "image": image[::-1]})  # top row first
+    return out
+
+
+def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: bool) -> dict:
+    if not hasattr(bpy.types.Scene, "warptrace"):
+        addon.register()
+    results = {"machine": f"{platform.node()} ({os.cpu_count()} CPUs)", "budgets": budgets, "scenes": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in scenes:
+            ref = reference(name, ref_spp, tmp)
+            entry = {"stats": scene_stats(name), "runs": []}
+            progress(f"{name}: {entry['stats']}")
+            for b in budgets:
+                img, secs, spp = warptrace_render(name, b, tmp, seed=len(entry["runs"]))
+                entry["runs"].append({"renderer": "warptrace", "budget": b, "seconds": secs, "spp": spp,
+                                      "rel_mse": rel_mse(img, ref)})
+                img, secs = cycles_render(name, b, 1 << 20, tmp, seed=1 + len(entry["runs"]))
+                entry["runs"].append({"renderer": "cycles", "budget": b, "seconds": secs, "rel_mse": rel_mse(img, ref)})
+                progress(f"{name}: budget {b} s: warptrace relMSE {entry['runs'][-2]['rel_mse']:.3g} in "
+                         f"{entry['runs'][-2]['seconds']:.2f} s, cycles {entry['runs'][-1]['rel_mse']:.3g} in "
+                         f"{entry['runs'][-1]['seconds']:.2f} s")
+            if with_mitsuba:
+                try:
+                    bounces = open_scene(name).warptrace.max_bounces
+                    for m in mitsuba_ladder(name, budgets, bounces):
+                        entry["runs"].append({"renderer": "mitsuba", "budget": m["budget"], "seconds": m["seconds"],
+                                              "spp": m["spp"], "rel_mse": rel_mse(m["image"], ref)})
+                        progress(f"{name}: mitsuba {m['spp']} spp relMSE {entry['runs'][-1]['rel_mse']:.3g} in "
+                                 f"{m['seconds']:.2f} s")
+                except NotImplementedError as e:
+                    entry["mitsuba_skipped"] = str(e)
+                    progress(f"{name}: mitsuba skipped: {e}")
+            for run_ in entry["runs"]:
+                run_["efficiency"] = 1.0 / (run_["rel_mse"] * run_["seconds"])
+            results["scenes"][name] = entry
+    return results
+
+
+def summary(results: dict) -> str:
+    """Markdown: per scene, each renderer's median efficiency over the ladder, and warptrace's ratio to the
+    better of the others."""
+    lines = ["| scene | warptrace | Cycles | Mitsuba 3 | warptrace / best other |", "| --- | --- | --- | --- | --- |"]
+    for name, entry in results["scenes"].items():
+        eff = {}
+        for who in ("warptrace", "cycles", "mitsuba"):
+            vals = [r["efficiency"] for r in entry["runs"] if r["renderer"] == who]
+            eff[who] = float(np.median(vals)) if vals else None
+        others = [v for k, v in eff.items() if k != "warptrace" and v]
+        ratio = eff["warptrace"] / max(others) if others and eff["warptrace"] else None
+
+        def fmt(v):
+            return f"{v:.3g}" if v else "—"
+
+        lines.append(f"| {name} | {fmt(eff['warptrace'])} | {fmt(eff['cycles'])} | {fmt(eff['mitsuba'])} | "
+                     f"{f'{ratio:.2f}×' if ratio else '—'} |")
+    return "\n".join(lines)
+
+
+def plot(results: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(results["scenes"])
+    fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        for who, style in (("warptrace", "o-"), ("cycles", "s-"), ("mitsuba", "^-")):
+            runs = [r for r in results["scenes"][name]["runs"] if r["renderer"] == who]
+            if runs:
+                ax.loglog([r["seconds"] for r in runs], [r["rel_mse"] for r in runs], style, label=who)
+        ax.set_title(name)
+        ax.set_xlabel("seconds (whole render call)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("relMSE")
+    axes[0][0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenes", nargs="*", default=SCENES)
+    ap.add_argument("--budgets", nargs="*", type=float, default=[0.5, 1.0, 2.0, 4.0])
+    ap.add_argument("--ref-spp", type=int, default=2048)
+    ap.add_argument("--no-mitsuba", action="store_true")
+    args = ap.parse_args(argv)
+    os.makedirs(RESULTS, exist_ok=True)
+    results = run(args.scenes, args.budgets, args.ref_spp, not args.no_mitsuba)
+    with open(os.path.join(RESULTS, "bench.json"), "w") as f:
+        json.dump(results, f, indent=1)
+    table = summary(results)
+    with open(os.path.join(RESULTS, "bench.md"), "w") as f:
+        f.write(table + "\n")
+    try:
+        plot(results, os.path.join(RESULTS, "bench.png"))
+    except ImportError:
+        progress("matplotlib is not installed: no plot")
+    print(table)
+
+
+if __name__ == "__main__":
+    main(sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else None)
