@@ -41,17 +41,20 @@ def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0) 
         t0 = time.perf_counter()
         renderer.add_samples(1)  # warm-up: first launch
         t_first = time.perf_counter() - t0
+        rays0 = renderer.film.num_rays()
         t0 = time.perf_counter()
         outcome = render_progressive(renderer, samples + 1)
         seconds = time.perf_counter() - t0
         done = outcome.samples_done - 1
         image = renderer.film.mean()
+        rays = renderer.film.num_rays() - rays0
     pixels = scene.width * scene.height
     return {
         "device": device, "device_name": describe_device(device), "width": scene.width, "height": scene.height,
         "triangles": int(scene.num_triangles), "bounces": bounces, "samples": done,
         "setup_s": round(t_setup, 4), "first_pass_s": round(t_first, 4), "render_s": round(seconds, 4),
-        "msamples_per_s": round(pixels * done / seconds / 1e6, 3), "image_mean": image.mean(axis=(0, 1)).tolist(),
+        "msamples_per_s": round(pixels * done / seconds / 1e6, 3), "grays_per_s": round(rays / seconds / 1e9, 4),
+        "rays_per_sample": round(rays / max(pixels * done, 1), 3), "image_mean": image.mean(axis=(0, 1)).tolist(),
         "finite": bool(np.all(np.isfinite(image))),
     }
 
@@ -72,7 +75,7 @@ def main(argv=None) -> None:
         print(f"{os.path.basename(args.npz)} on {r['device_name']}: {r['width']}x{r['height']}, "
               f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "
               f"first pass {r['first_pass_s']:.3f} s, render {r['render_s']:.3f} s = {r['msamples_per_s']:.2f} "
-              f"M samples/s; mean {np.round(r['image_mean'], 4).tolist()}", flush=True)
+              f"M samples/s, {r['grays_per_s']:.3f} G rays/s ({r['rays_per_sample']:.2f} rays/sample); mean {np.round(r['image_mean'], 4).tolist()}", flush=True)
         if args.json:
             with open(args.json, "a") as f:
                 f.write(json.dumps(r) + "\n")

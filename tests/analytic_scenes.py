@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from addon.kernels import Camera, Scene
+from addon.kernels.scene import Lights
 
 
 def uv_sphere(radius: float = 1.0, rings: int = 16, segments: int = 32, inward: bool = False):
@@ -78,6 +79,55 @@ def lambert_irradiance(points: np.ndarray, normal: np.ndarray, triangles: np.nda
     return 0.5 * radiance * e
 
 
+PIXEL_POINTS = 8
+"""Exact images average their integrand over PIXEL_POINTS x PIXEL_POINTS points per pixel."""
+
+
+def plane_hits(cam: Camera, size: int) -> np.ndarray:
+    """(size k, size k, 3) points where a size x size image's sub-pixel rays (k = PIXEL_POINTS per axis) meet
+    the plane z = 0, row 0 at the bottom, as the film stores it."""
+    k = PIXEL_POINTS
+    off = (np.arange(k) + 0.5) / k
+    px = (np.arange(size)[:, None] + off[None, :]).reshape(-1)
+    sx = (2 * px / size - 1) * cam.half_x
+    sy = (2 * px / size - 1) * cam.half_y
+    m = cam.to_world
+    gy, gx = np.meshgrid(sy, sx, indexing="ij")
+    d = gx[..., None] * m[:3, 0] + gy[..., None] * m[:3, 1] - m[:3, 2]
+    t = -m[2, 3] / d[..., 2]
+    return m[:3, 3] + t[..., None] * d
+
+
+def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24) -> tuple[Scene, np.ndarray]:
+    """The plane of ``plane_under_light`` under ``count`` point lights of radius 0 at heights 0.6 to 1.5 and
+    different colours; exact image ρ/π Σ I cos θ / d² (direct light only)."""
+    rng = np.random.default_rng(count)
+    pos = np.c_[rng.uniform(-2, 2, count), rng.uniform(-4, 0, count), rng.uniform(0.6, 1.5, count)]
+    intensity = rng.uniform(0.2, 2.0, (count, 3))
+    lights = Lights(kind=np.zeros(count, np.int32), flags=np.full(count, 7, np.int32),
+                    soft_falloff=np.zeros(count, np.int32), position=pos.astype(np.float32),
+                    direction=np.tile([0, 0, -1.0], (count, 1)).astype(np.float32),
+                    axis_u=np.zeros((count, 3), np.float32), axis_v=np.zeros((count, 3), np.float32),
+                    spot_rows=np.tile(np.eye(3), (count, 1, 1)).astype(np.float32),
+                    radiance=intensity.astype(np.float32), radius=np.zeros(count, np.float32),
+                    cos_half=np.ones(count, np.float32), one_minus_cos_half=np.zeros(count, np.float32),
+                    spot_smooth=np.zeros(count, np.float32), area=np.zeros(count, np.float32),
+                    names=[f"Point.{i}" for i in range(count)])
+    cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
+    scene = Scene(width=size, height=size, camera=cam,
+                  vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
+                  triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32), triangle_material=np.zeros(2, np.int32),
+                  material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
+    hit = plane_hits(cam, size).reshape(-1, 3).astype(np.float64)
+    e = np.zeros((len(hit), 3))
+    for i in range(count):
+        to = pos[i] - hit
+        d2 = np.sum(to * to, axis=1)
+        e += (intensity[i] * (to[:, 2] / np.sqrt(d2) / d2)[:, None])
+    k = PIXEL_POINTS
+    return scene, (albedo / np.pi) * e.reshape(size, k, size, k, 3).mean(axis=(1, 3))
+
+
 def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24) -> tuple[Scene, np.ndarray]:
     """A large diffuse plane z = 0 lit by an emitter above it, seen at an angle by a camera that does not see
     the emitter; direct light only (max bounces 1). Returns the scene and each pixel's exact value
@@ -102,17 +152,7 @@ def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24
     scene = Scene(width=size, height=size, camera=cam, vertices=verts, triangles=tris,
                   triangle_material=np.r_[np.zeros(2), np.ones(len(lt))].astype(np.int32),
                   material_albedo=[[albedo] * 3, [0, 0, 0]], material_emission=[[0, 0, 0], [le] * 3])
-    # Where each pixel's sub-sample rays meet the plane (row 0 at the bottom, as the film stores it).
-    k = 8
-    off = (np.arange(k) + 0.5) / k
-    px = (np.arange(size)[:, None] + off[None, :]).reshape(-1)
-    sx = (2 * px / size - 1) * cam.half_x
-    sy = (2 * px / size - 1) * cam.half_y
-    m = cam.to_world
-    gy, gx = np.meshgrid(sy, sx, indexing="ij")
-    d = gx[..., None] * m[:3, 0] + gy[..., None] * m[:3, 1] - m[:3, 2]
-    t = -m[2, 3] / d[..., 2]
-    hit = m[:3, 3] + t[..., None] * d
+    hit = plane_hits(cam, size)
     # Triangles of the emitter facing the point by their winding (the tiny square's faces down; for the convex
     # sphere those are exactly the visible ones).
     light_tris = lv[lt].astype(np.float64)
@@ -124,5 +164,5 @@ def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24
         facing = ((pts - centre[j]) @ n_tri[j]) > 0
         if facing.any():
             e[facing] += lambert_irradiance(pts[facing], np.array([0, 0, 1.0]), light_tris[j:j + 1], le)
-    expected = (albedo / np.pi) * e.reshape(size, k, size, k).mean(axis=(1, 3))
+    expected = (albedo / np.pi) * e.reshape(size, PIXEL_POINTS, size, PIXEL_POINTS).mean(axis=(1, 3))
     return scene, expected

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from addon.kernels import Renderer, Scene, render_progressive
-from tests.analytic_scenes import furnace, look_at_camera, plane_under_light
+from addon.kernels.features import SPLIT_MAX_LIGHTS, features_of
+from tests.analytic_scenes import furnace, look_at_camera, plane_under_light, plane_under_point_lights
 from tests.stats import z_against_exact, z_critical, z_regions_against_exact
 
 
@@ -28,6 +29,27 @@ def test_emitter_over_a_plane(device, light):
           f"vs exact, max region |z| {max(np.abs(v).max() for v in z.values()):.2f} (threshold {crit:.2f})")
     assert not bad, f"{light}: {bad}; image mean {mean.mean():.5f} vs exact {expected.mean():.5f}"
     assert abs(mean.mean() / expected.mean() - 1) < 0.02
+
+
+@pytest.mark.parametrize("pattern", ["SOBOL_BURLEY", "RANDOM"])
+@pytest.mark.parametrize("count", [3, SPLIT_MAX_LIGHTS + 4])
+def test_point_lights_over_a_plane(device, pattern, count):
+    """Direct light of several coloured point lights, ρ/π Σ I cos θ / d², per region: with few lights each is
+    sampled at every vertex (split), with more one is picked by power; both sampling patterns.
+
+    The z-scores use the film's per-sample variance, which for Sobol samples overstates the variance of the
+    mean (they converge faster than independent ones): the test stays a test of bias, only more lenient."""
+    scene, expected = plane_under_point_lights(count)
+    assert features_of(scene).split_lights == (count <= SPLIT_MAX_LIGHTS)
+    with Renderer(scene, device=device, max_bounces=1, seed=4, pattern=pattern) as r:
+        render_progressive(r, samples=32)
+        mean, var = r.film.mean(), r.film.variance_of_mean()
+    z = z_regions_against_exact(mean, var, expected)
+    crit = z_critical(8 * len(z) * 3)  # 2 patterns x 2 counts x 2 devices at most, per region and channel
+    worst = max(np.abs(v).max() for v in z.values())
+    print(f"\nMEASURED {count} point lights, {pattern}, on {device}: image "
+          f"{(mean.mean() / expected.mean() - 1) * 100:+.3f} % vs exact, max region |z| {worst:.2f}")
+    assert worst < crit
 
 
 def test_long_accumulation_does_not_drift(device):

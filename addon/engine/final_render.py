@@ -51,13 +51,14 @@ def _render(engine, depsgraph) -> None:
     device_name = " + ".join(describe_device(d) for d in devices)
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
     for device in devices:
-        load_kernels(device, features_of(scene))
+        load_kernels(device, features_of(scene, settings.sampling_pattern))
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     if len(devices) > 1:
-        renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed)
+        renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed,
+                                       pattern=settings.sampling_pattern)
     else:
         renderer, warning = create_renderer(scene, devices[0], max_bounces=settings.max_bounces,
-                                            seed=settings.seed)
+                                            seed=settings.seed, pattern=settings.sampling_pattern)
         if warning:
             log.warn(warning)
             device_name = describe_device(renderer.device)

@@ -9,6 +9,12 @@ FILTER_ITEMS = (
     ("BOX", "Box", "Each sample counts in its pixel only"),
 )
 
+PATTERN_ITEMS = (
+    ("SOBOL_BURLEY", "Sobol-Burley", "Owen-scrambled Sobol sequence: stratified samples, less noise for the "
+     "same count (Cycles' default)"),
+    ("RANDOM", "Random", "Independent random numbers"),
+)
+
 DEVICE_ITEMS = (
     ("AUTO", "Automatic", "The first CUDA GPU if there is one, otherwise all CPU cores"),
     ("CPU", "CPU", "All CPU cores"),
@@ -32,6 +38,8 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
         default=0.0, min=0.0, soft_max=3600.0, subtype="TIME_ABSOLUTE", unit="TIME_ABSOLUTE")
     seed: IntProperty(name="Seed", description="Seed of the random numbers; a seed and device give the same "
                       "image every time", default=0, min=0)
+    sampling_pattern: EnumProperty(name="Pattern", description="Random number pattern for sampling",
+                                   items=PATTERN_ITEMS, default="SOBOL_BURLEY")
     device: EnumProperty(name="Device", description="Where the path tracer runs", items=DEVICE_ITEMS,
                          default="AUTO")
     cuda_devices: StringProperty(name="GPUs", description="CUDA device numbers that take part when Device is "

@@ -33,7 +33,7 @@ class WarptracePanel:
 
 class RENDER_PT_warptrace_sampling(WarptracePanel, bpy.types.Panel):
     bl_label = "Sampling"
-    PROPS = ("samples", "time_limit", "seed")
+    PROPS = ("samples", "time_limit", "seed", "sampling_pattern")
 
 
 class RENDER_PT_warptrace_light_paths(WarptracePanel, bpy.types.Panel):

@@ -25,9 +25,32 @@ class Features:
     """Suns with an angle, which rays leaving the scene can look into."""
     instances: bool = False
     """Instanced meshes: a top-level BVH over them."""
+    random_pattern: bool = False
+    """Independent random numbers instead of the Owen-scrambled Sobol sequence (the "Random" pattern)."""
+    split_lights: bool = False
+    """Few light objects: next-event estimation samples every one of them at each vertex (see
+    ``splits_lights``) instead of picking one."""
 
 
-def features_of(scene: Scene) -> Features:
+SPLIT_MAX_LIGHTS = 8
+"""Up to this many light objects, each shading point sends one shadow ray to every one of them ("light
+splitting", Cycles' former "Sample All Direct Lights"). Picking one light by power wastes most samples when
+the strongest light is occluded where it matters: in blend_scenes/bench/sun_room a sun through a window took
+97.6 % of the picks and the room's bulb 2.4 %. With a handful of lights the extra shadow rays cost less than
+the variance they remove (benchmarks/bench.py measures it)."""
+
+
+def splits_lights(scene: Scene) -> bool:
+    return 0 < len(scene.lights) <= SPLIT_MAX_LIGHTS
+
+
+PATTERNS = ("SOBOL_BURLEY", "RANDOM")
+"""Sampling patterns: Owen-scrambled Sobol (qmc.py; the default, as in Cycles) or independent random numbers."""
+
+
+def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
+    if pattern not in PATTERNS:
+        raise ValueError(f"sampling pattern {pattern!r}: expected one of {PATTERNS}")
     cam = scene.camera
     ortho = cam.projection == "ORTHO"
     return Features(
@@ -39,6 +62,8 @@ def features_of(scene: Scene) -> Features:
         hittable_lights=bool(np.any(hittable_with_extent(scene))),
         suns=bool(np.any(meetable_suns(scene))),
         instances=len(scene.instances) > 0,
+        split_lights=splits_lights(scene),
+        random_pattern=pattern == "RANDOM",
     )
 
 

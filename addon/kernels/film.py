@@ -21,6 +21,7 @@ class Film:
         self.sum = wp.zeros(width * height, dtype=wp.vec4d, device=device)
         self.sum_sq = wp.zeros(width * height, dtype=wp.vec3d, device=device)
         self.bad_samples = wp.zeros(1, dtype=wp.int32, device=device)
+        self.rays = wp.zeros(width * height, dtype=wp.int64, device=device)
         self.samples = 0
         """Samples taken in every pixel so far."""
 
@@ -56,3 +57,7 @@ class Film:
 
     def num_bad_samples(self) -> int:
         return int(self.bad_samples.numpy()[0])
+
+    def num_rays(self) -> int:
+        """Rays traced into this film so far (camera, continuation and shadow rays), for rays/s."""
+        return int(self.rays.numpy().sum())

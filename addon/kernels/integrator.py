@@ -32,11 +32,12 @@ from .analytic_lights import (
 from .lights import pdf_emissive_triangle, sample_triangle_light
 from .traversal import Geometry, InstanceSet, closest_hit, hit_material, hit_position, hit_shading_normal, occluded
 from .offset import offset_ray_origin
+from .qmc import pixel_seed, sobol_block
 from .sampling import (
     INV_PI,
     basis_to_world,
     pdf_cosine_hemisphere,
-    pixel_rng,
+    random_block,
     power_heuristic,
     sample_cosine_hemisphere,
     sample_discrete_cdf,
@@ -48,6 +49,12 @@ from .sampling import (
 # no cap below 1 is applied, which would make the variance infinite for albedo near 1 (a cap q < ρ lets the
 # reweighted throughput grow as (ρ/q)^k while paths survive as q^k).
 RR_START_BOUNCE = wp.constant(3)
+
+# Blocks of four sample dimensions (qmc.sobol_block): the camera's, then per bounce b one for next-event
+# estimation (light point u, v first, as Sobol's best pair; light choice; Russian roulette) and one for the
+# continuation (direction u, v; the first split light's point); further split lights have blocks of their own.
+CAMERA_BLOCK = wp.constant(0)
+SPLIT_LIGHT_BLOCKS = wp.constant(1 << 20)
 
 
 @wp.struct
@@ -84,6 +91,8 @@ class FilmArrays:
     """Per pixel: sums of RGB radiance and of alpha (coverage) over its samples."""
     sum_sq: wp.array(dtype=wp.vec3d)
     bad_samples: wp.array(dtype=wp.int32)
+    rays: wp.array(dtype=wp.int64)
+    """Per pixel: rays traced (closest-hit and shadow), for rays/s."""
 
 
 @wp.func
@@ -139,6 +148,78 @@ def add_sun_pickup(lights: LightSet, direction: wp.vec3, camera_ray: bool, bsdf_
     return total
 
 
+@wp.struct
+class Direct:
+    """What one next-event estimate adds: reflected radiance, and whether it traced a shadow ray (counted)."""
+
+    radiance: wp.vec3
+    shadow_rays: int
+
+
+@wp.func
+def direct(radiance: wp.vec3, shadow_rays: int) -> Direct:
+    d = Direct()
+    d.radiance = radiance
+    d.shadow_rays = shadow_rays
+    return d
+
+
+@wp.func
+def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, lights: LightSet, tri: int, p: wp.vec3,
+                         p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
+                         instanced: bool) -> Direct:
+    """Reflected radiance at p from one point on emissive triangle ``tri`` (already picked with its pmf),
+    MIS-weighted against cosine sampling; f cos / pdf with f = albedo / π."""
+    ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points, u1, u2)
+    to_light = ls.position - p
+    dist2 = wp.dot(to_light, to_light)
+    if dist2 <= 0.0:
+        return direct(wp.vec3(0.0), 0)
+    dist = wp.sqrt(dist2)
+    wi = to_light / dist
+    # Above the surface as it is (geometric) and as it is shaded.
+    cos_surface = wp.dot(ns, wi)
+    cos_light = wp.dot(ls.normal, wi)
+    if cos_surface <= 0.0 or wp.dot(n, wi) <= 0.0 or cos_light == 0.0 or ls.pdf_area <= 0.0:
+        return direct(wp.vec3(0.0), 0)
+    light_pdf = pdf_emissive_triangle(lights.triangle_pmf[tri], lights.areas[tri], dist, cos_light)
+    # Aim at the light point moved off the light towards us, and stop just before it.
+    target = offset_ray_origin(ls.position, ls.error, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
+    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced):
+        return direct(wp.vec3(0.0), 1)
+    w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
+    return direct((w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, mats.emission[geo.triangle_material[tri]]), 1)
+
+
+@wp.func
+def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, p: wp.vec3, p_out: wp.vec3,
+                      n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float, instanced: bool) -> Direct:
+    """Reflected radiance at p from one sample of light object ``alight``, divided by the probability
+    ``alight.pmf`` that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
+    als = sample_light(alight, p, u1, u2)
+    if als.valid == 0:
+        return direct(wp.vec3(0.0), 0)
+    cos_surface = wp.dot(ns, als.direction)
+    if cos_surface <= 0.0 or wp.dot(n, als.direction) <= 0.0:
+        return direct(wp.vec3(0.0), 0)
+    blocked = bool(False)
+    if alight.kind == SUN:
+        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced)
+    else:
+        target = offset_ray_origin(als.position, als.error, als.normal)
+        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced)
+    if blocked:
+        return direct(wp.vec3(0.0), 1)
+    weight = cos_surface * INV_PI / alight.pmf
+    if als.pdf > 0.0:
+        # A light with extent: MIS against BSDF rays that could hit it.
+        w = float(1.0)
+        if (alight.flags & HITTABLE) != 0:
+            w = power_heuristic(alight.pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
+        weight = weight * w / als.pdf
+    return direct(weight * wp.cw_mul(rho, als.radiance), 1)
+
+
 _kernels: dict = {}
 
 
@@ -154,6 +235,8 @@ def trace_kernel(features: Features):
     HIT_LIGHTS = features.hittable_lights
     SUNS = features.suns
     INSTANCES = features.instances
+    SPLIT = features.split_lights
+    draw = random_block if features.random_pattern else sobol_block
 
     def trace_paths(
         geo: Geometry,
@@ -171,6 +254,7 @@ def trace_kernel(features: Features):
         seed: int,
         max_bounces: int,
         film: FilmArrays,
+        sobol: wp.array(dtype=wp.uint32),
     ):
         pixel = wp.tid() + pixel_offset
         # The film covers the render region (x, y, width, height) of the full width x height frame.
@@ -178,18 +262,14 @@ def trace_kernel(features: Features):
         py = pixel // region[2] + region[1]
         acc = film.sum[pixel]
         acc_sq = film.sum_sq[pixel]
+        rays = int(0)
 
+        pseed = pixel_seed(seed, pixel)
         for s in range(num_samples):
-            rng = pixel_rng(seed, pixel, first_sample + s)
-            u_x = wp.randf(rng)
-            u_y = wp.randf(rng)
-            u_l1 = float(0.0)
-            u_l2 = float(0.0)
-            if wp.static(DOF):
-                u_l1 = wp.randf(rng)
-                u_l2 = wp.randf(rng)
-            ray = generate_camera_ray(cam, px, py, width, height, u_x, u_y, u_l1, u_l2, wp.static(ORTHO),
-                                      wp.static(DOF))
+            index = first_sample + s
+            u_cam = wp.static(draw)(sobol, index, pseed, CAMERA_BLOCK)
+            ray = generate_camera_ray(cam, px, py, width, height, u_cam[0], u_cam[1], u_cam[2], u_cam[3],
+                                      wp.static(ORTHO), wp.static(DOF))
             origin = ray.origin
             direction = ray.direction
             t_max = ray.t_max
@@ -201,6 +281,7 @@ def trace_kernel(features: Features):
 
             for bounce in range(max_bounces + 1):
                 hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES))
+                rays += 1
                 if wp.static(HIT_LIGHTS):
                     radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
                                                                      bsdf_pdf))
@@ -245,60 +326,40 @@ def trace_kernel(features: Features):
                     break
                 p_out = offset_ray_origin(p, p_error, n)
 
-                # Next-event estimation: one light, chosen by power among all emitters, one point on it.
+                # Next-event estimation: one emitter chosen by power (the emissive triangles, and the light
+                # objects unless they are split), one point on it; then, when split, every light object.
+                u_nee = wp.static(draw)(sobol, index, pseed, 1 + 2 * bounce)
+                u_dir = wp.static(draw)(sobol, index, pseed, 2 + 2 * bounce)
+                u1 = u_nee[0]
+                u2 = u_nee[1]
                 if lights.count > 0:
-                    u_sel = wp.randf(rng)
-                    u1 = wp.randf(rng)
-                    u2 = wp.randf(rng)
-                    entry = sample_discrete_cdf(lights.cdf, lights.count, u_sel)
+                    entry = sample_discrete_cdf(lights.cdf, lights.count, u_nee[2])
                     if entry < lights.num_triangles:
-                        tri = lights.triangles[entry]
-                        ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points,
-                                                   u1, u2)
-                        to_light = ls.position - p
-                        dist2 = wp.dot(to_light, to_light)
-                        if dist2 > 0.0:
-                            dist = wp.sqrt(dist2)
-                            wi = to_light / dist
-                            # Above the surface as it is (geometric) and as it is shaded.
-                            cos_surface = wp.dot(ns, wi)
-                            cos_light = wp.dot(ls.normal, wi)
-                            if cos_surface > 0.0 and wp.dot(n, wi) > 0.0 and cos_light != 0.0 and ls.pdf_area > 0.0:
-                                light_pdf = pdf_emissive_triangle(lights.triangle_pmf[tri], lights.areas[tri], dist,
-                                                                  cos_light)
-                                # Aim at the light point moved off the light towards us, and stop just before it.
-                                target = offset_ray_origin(ls.position, ls.error,
-                                                           wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-                                if not occluded(geo, inst, p_out, target - p_out, 1.0, wp.static(INSTANCES)):
-                                    le_light = mats.emission[geo.triangle_material[tri]]
-                                    w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
-                                    # f cos / pdf with f = albedo / π.
-                                    contrib = (w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, le_light)
-                                    radiance += wp.cw_mul(throughput, contrib)
-                    elif wp.static(ANALYTIC):
-                        alight = lights.lights[entry - lights.num_triangles]
-                        als = sample_light(alight, p, u1, u2)
-                        if als.valid != 0:
-                            cos_surface = wp.dot(ns, als.direction)
-                            if cos_surface > 0.0 and wp.dot(n, als.direction) > 0.0:
-                                blocked = bool(False)
-                                if alight.kind == SUN:
-                                    blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, wp.static(INSTANCES))
-                                else:
-                                    target = offset_ray_origin(als.position, als.error, als.normal)
-                                    blocked = occluded(geo, inst, p_out, target - p_out, 1.0, wp.static(INSTANCES))
-                                if not blocked:
-                                    weight = cos_surface * INV_PI / alight.pmf
-                                    if als.pdf > 0.0:
-                                        # A light with extent: MIS against BSDF rays that could hit it.
-                                        w = float(1.0)
-                                        if (alight.flags & HITTABLE) != 0:
-                                            w = power_heuristic(alight.pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
-                                        weight = weight * w / als.pdf
-                                    radiance += wp.cw_mul(throughput, weight * wp.cw_mul(rho, als.radiance))
+                        d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], p, p_out, n, ns,
+                                                 rho, u1, u2, wp.static(INSTANCES))
+                        radiance += wp.cw_mul(throughput, d.radiance)
+                        rays += d.shadow_rays
+                    elif wp.static(ANALYTIC and not SPLIT):
+                        d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], p, p_out, n,
+                                              ns, rho, u1, u2, wp.static(INSTANCES))
+                        radiance += wp.cw_mul(throughput, d.radiance)
+                        rays += d.shadow_rays
+                if wp.static(SPLIT):
+                    for k in range(lights.num_lights):
+                        alight = lights.lights[k]
+                        if alight.pmf > 0.0:
+                            u_light = u_dir
+                            if k > 0:
+                                u_light = wp.static(draw)(sobol, index, pseed, SPLIT_LIGHT_BLOCKS + 16 * bounce + k)
+                            u1 = u_light[2]
+                            u2 = u_light[3]
+                            d = direct_from_light(geo, inst, alight, p, p_out, n, ns, rho, u1, u2,
+                                                  wp.static(INSTANCES))
+                            radiance += wp.cw_mul(throughput, d.radiance)
+                            rays += d.shadow_rays
 
                 # Continue by cosine sampling about the shading normal: f cos / pdf = albedo exactly.
-                local = sample_cosine_hemisphere(wp.randf(rng), wp.randf(rng))
+                local = sample_cosine_hemisphere(u_dir[0], u_dir[1])
                 bsdf_pdf = pdf_cosine_hemisphere(local[2])
                 if bsdf_pdf <= 0.0:
                     break
@@ -314,7 +375,7 @@ def trace_kernel(features: Features):
 
                 if bounce + 1 >= RR_START_BOUNCE:
                     survive = wp.min(max_component(throughput), 1.0)
-                    if wp.randf(rng) >= survive:
+                    if u_nee[3] >= survive:
                         break
                     throughput = throughput / survive
 
@@ -329,6 +390,7 @@ def trace_kernel(features: Features):
 
         film.sum[pixel] = acc
         film.sum_sq[pixel] = acc_sq
+        film.rays[pixel] = film.rays[pixel] + wp.int64(rays)
 
     name = "trace_paths_" + ("_".join(k for k, v in vars(features).items() if v) or "base")
     # No backward pass: nothing differentiates the renderer, and it halves the compile time.

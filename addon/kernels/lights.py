@@ -36,9 +36,15 @@ class LightSelection:
     """(K,) float32 probability of picking each analytic light."""
     total_power: float
 
+    split_analytic: bool = False
+    """Every light object is sampled at every vertex; ``cdf`` covers only the emissive triangles."""
+
     @property
     def count(self) -> int:
-        return len(self.triangles) + len(self.analytic_pmf)
+        """Entries of ``cdf`` (0: nothing to pick from)."""
+        if self.total_power <= 0:
+            return 0
+        return len(self.triangles) + (0 if self.split_analytic else len(self.analytic_pmf))
 
 
 def triangle_powers(emission: np.ndarray, areas: np.ndarray) -> np.ndarray:
@@ -47,21 +53,27 @@ def triangle_powers(emission: np.ndarray, areas: np.ndarray) -> np.ndarray:
 
 
 def build_light_selection(emission: np.ndarray, areas: np.ndarray,
-                          analytic_power: np.ndarray | None = None) -> LightSelection:
-    """``emission`` and ``areas`` per triangle; ``analytic_power`` per light object (0: never picked)."""
+                          analytic_power: np.ndarray | None = None, split_analytic: bool = False) -> LightSelection:
+    """``emission`` and ``areas`` per triangle; ``analytic_power`` per light object (0: never picked).
+
+    With ``split_analytic`` every light object of power > 0 is sampled at every vertex (its "pmf" is 1, the
+    factor its MIS pdf carries) and the distribution covers the emissive triangles alone."""
     tri_power = triangle_powers(emission, areas)
     emitters = np.flatnonzero(tri_power > 0).astype(np.int32)
     analytic = np.zeros(0) if analytic_power is None else np.maximum(np.asarray(analytic_power, np.float64), 0)
-    power = np.concatenate([tri_power[emitters], analytic])
+    split_pmf = (analytic > 0).astype(np.float32)
+    power = tri_power[emitters] if split_analytic else np.concatenate([tri_power[emitters], analytic])
     total = power.sum()
     tri_pmf = np.zeros(len(areas), np.float32)
     if total <= 0:
-        return LightSelection(emitters, np.ones(1, np.float32), tri_pmf, np.zeros(len(analytic), np.float32), 0.0)
+        return LightSelection(emitters, np.ones(1, np.float32), tri_pmf,
+                              split_pmf if split_analytic else np.zeros(len(analytic), np.float32), 0.0,
+                              split_analytic)
     cdf = np.cumsum(power) / total
     cdf[-1] = 1.0
     tri_pmf[emitters] = (tri_power[emitters] / total).astype(np.float32)
-    return LightSelection(emitters, cdf.astype(np.float32), tri_pmf, (analytic / total).astype(np.float32),
-                          float(total))
+    analytic_pmf = split_pmf if split_analytic else (analytic / total).astype(np.float32)
+    return LightSelection(emitters, cdf.astype(np.float32), tri_pmf, analytic_pmf, float(total), split_analytic)
 
 
 @wp.struct

@@ -2,7 +2,7 @@
 them), merged into the image one device would make.
 
 The unit of work is a chunk of sample indices: (first, count). Every sample's random numbers depend only on
-(seed, pixel, sample index) (sampling.pixel_rng), so rendering chunks [0, a) on one device and [a, b) on
+(seed, pixel, sample index) (qmc.sobol_block, sampling.random_block), so rendering chunks [0, a) on one device and [a, b) on
 another and adding their films gives the same estimate as one device rendering [0, b): merging is a sum of
 the per-pixel sums, weighted by nothing but the sample counts themselves. A render farm can hand whole
 machines such chunks the same way (same seed, disjoint sample ranges) and merge with ``merge_films``.
@@ -83,6 +83,9 @@ class MergedFilm:
     def num_bad_samples(self) -> int:
         return sum(f.num_bad_samples() for f in self.films)
 
+    def num_rays(self) -> int:
+        return sum(f.num_rays() for f in self.films)
+
 
 def merge_films(films: list) -> MergedFilm:
     """Films that rendered disjoint sample chunks of one frame, as one film."""
@@ -93,9 +96,9 @@ class MultiDeviceRenderer:
     """A Renderer per device; :meth:`add_samples` splits each pass between them by their measured speed."""
 
     def __init__(self, scene: Scene, devices: Sequence[str], max_bounces: int = 8, seed: int = 0,
-                 threads_per_device: int | None = None):
+                 threads_per_device: int | None = None, pattern: str = "SOBOL_BURLEY"):
         self.renderers = [Renderer(scene, device=d, max_bounces=max_bounces, seed=seed,
-                                   threads=threads_per_device) for d in devices]
+                                   threads=threads_per_device, pattern=pattern) for d in devices]
         self.devices = list(devices)
         self.film = MergedFilm([r.film for r in self.renderers])
         self.scene = self.renderers[0].scene

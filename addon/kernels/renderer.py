@@ -14,6 +14,7 @@ import numpy as np
 import warp as wp
 
 from .device import cpu_threads, init_warp
+from .qmc import sobol_table_array
 from .film import Film
 from .features import Features, features_of
 from .integrator import FilmArrays, trace_kernel
@@ -35,14 +36,14 @@ class Renderer:
     """Renders ``scene`` progressively: each :meth:`add_samples` call adds samples to every pixel."""
 
     def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
-                 threads: int | None = None):
+                 threads: int | None = None, pattern: str = "SOBOL_BURLEY"):
         init_warp()
         self.scene, self.warnings = sanitize_scene(scene)
         self.device = device
         self.max_bounces = max(0, int(max_bounces))
         self.seed = int(seed)
         self.gpu = wp.get_device(device).is_cuda
-        self.features = features_of(self.scene)
+        self.features = features_of(self.scene, pattern)
         self.kernel = trace_kernel(self.features)
         self.dscene = upload_scene(self.scene, device)
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
@@ -55,12 +56,14 @@ class Renderer:
         self._film_arrays.sum = self.film.sum
         self._film_arrays.sum_sq = self.film.sum_sq
         self._film_arrays.bad_samples = self.film.bad_samples
+        self._film_arrays.rays = self.film.rays
         n_pixels = self.region[2] * self.region[3]
         self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
         n_slices = 1 if self.threads == 1 else min(n_pixels, self.threads * SLICES_PER_THREAD)
         bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
         self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self._pool = ThreadPoolExecutor(self.threads) if len(self._slices) > 1 else None
+        self._sobol = sobol_table_array(device)
         load_kernels(device, self.features)
 
     def _launch(self, pixel_offset: int, count: int, first_sample: int, num_samples: int) -> None:
@@ -69,7 +72,7 @@ class Renderer:
             self.kernel,
             dim=count,
             inputs=[d.geometry, d.instances, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
-                    wp.vec4i(*self.region), pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays],
+                    wp.vec4i(*self.region), pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays, self._sobol],
             device=self.device,
         )
 
@@ -107,16 +110,17 @@ def is_out_of_memory(error: BaseException) -> bool:
     return "failed to allocate" in text or "out of memory" in text
 
 
-def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int = 0) -> tuple[Renderer, str | None]:
+def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int = 0,
+                    pattern: str = "SOBOL_BURLEY") -> tuple[Renderer, str | None]:
     """A Renderer on ``device``; if a GPU runs out of memory for this scene, one on the CPU instead, with a
     warning that says so (a render should not fail because the GPU is too small for it)."""
     try:
-        return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed), None
+        return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed, pattern=pattern), None
     except RuntimeError as e:
         if not (wp.get_device(device).is_cuda and is_out_of_memory(e)):
             raise
         name = wp.get_device(device).name
     gc.collect()  # give back what the failed upload allocated before the CPU copy is made
-    renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed)
+    renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed, pattern=pattern)
     return renderer, (f"the GPU ({name}) ran out of memory for this scene: rendering on the CPU instead "
                       "(set Device to CPU to skip the GPU)")

@@ -100,8 +100,10 @@ def power_heuristic(pdf_a: float, pdf_b: float) -> float:
 
 
 @wp.func
-def pixel_rng(seed: int, pixel: int, sample: int) -> wp.uint32:
-    """Random state for one (seed, pixel, sample), independent of how samples are grouped into passes, so
-    a render is deterministic for a given seed and device. PCG hash (Jarzynski and Olano, JCGT 2020)."""
-    s = wp.rand_init(seed, pixel)
-    return wp.rand_init(wp.randi(s), sample)
+def random_block(tables: wp.array(dtype=wp.uint32), sample: int, seed: wp.uint32, block: int) -> wp.vec4:
+    """Four independent uniforms for one (pixel seed, sample, block of dimensions): the "Random" sampling
+    pattern, the same interface as qmc.sobol_block (``tables`` unused). They depend on nothing else, so a render is deterministic
+    for a given seed however its samples are grouped into passes. PCG hash (Jarzynski and Olano, JCGT 2020)."""
+    state = wp.rand_init(int(seed), sample)
+    state = wp.rand_init(wp.randi(state), block)
+    return wp.vec4(wp.randf(state), wp.randf(state), wp.randf(state), wp.randf(state))

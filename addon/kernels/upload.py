@@ -10,7 +10,7 @@ import warp as wp
 from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
-from .features import hittable_with_extent, meetable_suns
+from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import LightSet, Materials
 from .traversal import Geometry, InstanceSet
 from .lights import LUMINANCE, LightSelection, build_light_selection
@@ -47,7 +47,7 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     tris = np.ascontiguousarray(scene.triangles, np.int32)
     areas = triangle_areas(scene.vertices, tris).astype(np.float32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
-    selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene))
+    selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene), splits_lights(scene))
     # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
     # gets one of zero area, which the watertight test never hits (its determinant is 0).
     verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)

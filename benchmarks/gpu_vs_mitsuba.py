@@ -1,0 +1,119 @@
+"""Speed against error on one GPU: warptrace against Mitsuba 3 ``cuda_ad_rgb`` on the same card, same scene
+(.npz), same triangles and camera, in one run.
+
+    python benchmarks/gpu_vs_mitsuba.py scene.npz [more.npz] --size 512 --spp 16 64 256 --ref-spp 16384 \
+        --json out.json
+
+Both render with a box filter one pixel wide (the pixel integral is then the same in both renderers, so
+neither's filter approximation biases the comparison). The reference is warptrace at ``--ref-spp`` samples
+(with the same number of Mitsuba samples too when time allows: ``--mitsuba-ref``); relMSE = mean((x - r)² /
+(r² + 0.01)); seconds are the render call after a warm-up render (kernels compiled, scene uploaded), so they
+are the steady state of each renderer; setup and first-render seconds are reported beside them. Efficiency is
+1 / (relMSE x seconds). Without Mitsuba (not installed, or no OptiX) only warptrace's rows are written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from addon.kernels import Renderer, Scene  # noqa: E402
+from addon.kernels.device import init_warp  # noqa: E402
+
+
+def rel_mse(x: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.mean((x - ref) ** 2 / (ref**2 + 0.01)))
+
+
+def prepared(path: str, size: int) -> Scene:
+    s = Scene.load_npz(path)
+    s.width, s.height = size, max(1, round(size * s.height / s.width))
+    s.film.filter_type, s.film.filter_width = "BOX", 1.0
+    return s
+
+
+def warptrace_render(scene: Scene, spp: int, bounces: int, device: str, seed: int, pattern: str):
+    import warp as wp
+
+    t0 = time.perf_counter()
+    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed + 1000, pattern=pattern)
+    r.add_samples(1)
+    wp.synchronize_device(device)
+    setup = time.perf_counter() - t0
+    r.close()
+    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern)
+    rays0 = r.film.num_rays()
+    t0 = time.perf_counter()
+    r.add_samples(spp)
+    wp.synchronize_device(device)
+    seconds = time.perf_counter() - t0
+    rays = r.film.num_rays() - rays0
+    img = r.film.mean()
+    r.close()
+    return img, seconds, setup, rays
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("npz", nargs="+")
+    ap.add_argument("--size", type=int, default=512)
+    ap.add_argument("--spp", type=int, nargs="+", default=[16, 64, 256])
+    ap.add_argument("--ref-spp", type=int, default=16384)
+    ap.add_argument("--bounces", type=int, default=8)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--json")
+    args = ap.parse_args(argv)
+    init_warp()
+    try:
+        from benchmarks.mitsuba_scene import render_mitsuba
+
+        import mitsuba as mi
+
+        mi.set_variant("cuda_ad_rgb")
+        have_mitsuba = True
+    except Exception as e:  # noqa: BLE001 - any failure to load Mitsuba's CUDA variant means "not compared"
+        print(f"[gpu_vs_mitsuba] Mitsuba cuda_ad_rgb unavailable: {type(e).__name__}: {e}", flush=True)
+        have_mitsuba = False
+    rows = []
+    for path in args.npz:
+        name = os.path.splitext(os.path.basename(path))[0]
+        scene = prepared(path, args.size)
+        ref, ref_s, _, _ = warptrace_render(scene, args.ref_spp, args.bounces, args.device, 99, "SOBOL_BURLEY")
+        print(f"[gpu_vs_mitsuba] {name}: reference {args.ref_spp} spp in {ref_s:.1f} s", flush=True)
+        for spp in args.spp:
+            for pattern in ("SOBOL_BURLEY", "RANDOM"):
+                img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern)
+                e = rel_mse(img, ref)
+                rows.append({"scene": name, "renderer": f"warptrace {pattern}", "spp": spp, "seconds": secs,
+                             "first_render_s": setup, "rel_mse": e, "efficiency": 1 / (e * secs),
+                             "msamples_per_s": scene.width * scene.height * spp / secs / 1e6,
+                             "grays_per_s": rays / secs / 1e9})
+                print(f"[gpu_vs_mitsuba] {rows[-1]}", flush=True)
+            if have_mitsuba:
+                try:
+                    t0 = time.perf_counter()
+                    img, secs = render_mitsuba(scene, spp, args.bounces, "cuda_ad_rgb", seed=spp, warmup=True)
+                    total = time.perf_counter() - t0
+                    e = rel_mse(img, ref)
+                    rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "spp": spp, "seconds": secs,
+                                 "load_warmup_render_s": total, "rel_mse": e, "efficiency": 1 / (e * secs),
+                                 "msamples_per_s": scene.width * scene.height * spp / secs / 1e6})
+                    print(f"[gpu_vs_mitsuba] {rows[-1]}", flush=True)
+                except Exception as ex:  # noqa: BLE001 - record why, keep going with the other scenes
+                    print(f"[gpu_vs_mitsuba] {name}: Mitsuba failed: {type(ex).__name__}: {ex}", flush=True)
+                    rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "spp": spp,
+                                 "error": f"{type(ex).__name__}: {ex}"[:500]})
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
