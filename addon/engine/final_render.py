@@ -68,13 +68,17 @@ def _render(engine, depsgraph) -> None:
         log.report_to(engine)
         outcome = _render_passes(engine, renderer, settings, device_name)
         last_render.clear()
+        mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
-                           stopped_by=outcome.stopped_by, triangles=renderer.scene.num_triangles)
+                           stopped_by=outcome.stopped_by, triangles=renderer.scene.num_triangles,
+                           mean_pixel_samples=mean_samples, rays=renderer.film.num_rays())
         bad = renderer.film.num_bad_samples()
         if bad:
             engine.report({"WARNING"}, f"Warp Trace: {bad} non-finite samples were discarded (counted as black)")
-        engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples in {outcome.seconds:.2f} s on "
-                                f"{device_name}" + (" (cancelled)" if outcome.stopped_by == "cancel" else ""))
+        adaptive = f" (adaptive: {mean_samples:.1f} per pixel on average)" if settings.use_adaptive_sampling else ""
+        ending = {"cancel": " (cancelled)", "noise_threshold": " (every pixel below the noise threshold)"}
+        engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples{adaptive} in {outcome.seconds:.2f} s "
+                                f"on {device_name}" + ending.get(outcome.stopped_by, ""))
     finally:
         renderer.close()
 
@@ -94,8 +98,11 @@ def _render_passes(engine, renderer, settings, device_name):
                                 f"{progress.elapsed:.1f} s | {device_name}")
 
     try:
-        outcome = render_progressive(renderer, total, settings.time_limit, on_update=on_update,
-                                     should_stop=engine.test_break, update_interval=UPDATE_INTERVAL)
+        outcome = render_progressive(
+            renderer, total, settings.time_limit, on_update=on_update, should_stop=engine.test_break,
+            update_interval=UPDATE_INTERVAL,
+            noise_threshold=settings.noise_threshold if settings.use_adaptive_sampling else 0.0,
+            adaptive_min_samples=settings.adaptive_min_samples)
     finally:
         engine.end_result(result)
     return outcome

@@ -2,7 +2,7 @@
 
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 FILTER_ITEMS = (
     ("BLACKMAN_HARRIS", "Blackman-Harris", "Cycles' default pixel filter"),
@@ -36,6 +36,16 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
     time_limit: FloatProperty(
         name="Time Limit", description="Stop after this many seconds, whatever the sample count (0: no limit)",
         default=0.0, min=0.0, soft_max=3600.0, subtype="TIME_ABSOLUTE", unit="TIME_ABSOLUTE")
+    use_adaptive_sampling: BoolProperty(
+        name="Noise Threshold", description="Stop sampling pixels once their noise is below the threshold; with a "
+        "time limit, also spend the time on the pixels where a sample lowers the error most", default=True)
+    noise_threshold: FloatProperty(
+        name="Noise Threshold", description="Relative noise (standard error over brightness, brightness floored "
+        "at 0.1) below which a pixel stops sampling", default=0.01, min=0.0001, max=1.0, soft_min=0.001,
+        precision=4)
+    adaptive_min_samples: IntProperty(
+        name="Min Samples", description="Samples every pixel takes before adaptive sampling may stop it "
+        "(0: automatic, 32)", default=0, min=0, soft_max=4096)
     seed: IntProperty(name="Seed", description="Seed of the random numbers; a seed and device give the same "
                       "image every time", default=0, min=0)
     sampling_pattern: EnumProperty(name="Pattern", description="Random number pattern for sampling",

@@ -35,6 +35,20 @@ class RENDER_PT_warptrace_sampling(WarptracePanel, bpy.types.Panel):
     bl_label = "Sampling"
     PROPS = ("samples", "time_limit", "seed", "sampling_pattern")
 
+    def draw(self, context):
+        super().draw(context)
+        # As Cycles draws it: a checkbox heading the threshold, the minimum below.
+        settings = context.scene.warptrace
+        col = self.layout.column()
+        row = col.row(heading="Noise Threshold")
+        row.prop(settings, "use_adaptive_sampling", text="")
+        sub = row.row()
+        sub.active = settings.use_adaptive_sampling
+        sub.prop(settings, "noise_threshold", text="")
+        sub = col.column()
+        sub.active = settings.use_adaptive_sampling
+        sub.prop(settings, "adaptive_min_samples")
+
 
 class RENDER_PT_warptrace_light_paths(WarptracePanel, bpy.types.Panel):
     bl_label = "Light Paths"

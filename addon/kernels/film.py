@@ -1,9 +1,11 @@
-"""The film: per-pixel sums of radiance, coverage (alpha) and radiance squared, in float64 on the device.
+"""The film: per-pixel sums of radiance, coverage (alpha) and radiance squared, in float64 on the device, and
+each pixel's sample count.
 
 Each pixel is owned by one kernel thread per pass and its samples are added in sample order, so the sums are
 bitwise the same however the samples were grouped into passes, and 65,536 samples and more accumulate without
 float32 drift. The squares give each pixel's sample variance: the noise estimate that statistical tests and
-adaptive sampling use.
+adaptive sampling use. With adaptive sampling pixels stop at different counts, so every estimate divides by
+its own pixel's count.
 """
 
 from __future__ import annotations
@@ -12,7 +14,50 @@ import numpy as np
 import warp as wp
 
 
-class Film:
+class FilmEstimates:
+    """Pixel estimates from per-pixel sums (shared by one device's film and a merge of several)."""
+
+    width: int
+    height: int
+    transparent: bool
+
+    def _sums(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H, W, 4) sums of RGB and alpha, (H, W, 3) sums of squares, (H, W, 1) sample counts (float64)."""
+        raise NotImplementedError
+
+    def pixel_samples(self) -> np.ndarray:
+        """(H, W) samples taken in each pixel."""
+        return self._sums()[2][..., 0].astype(np.int64)
+
+    def mean(self) -> np.ndarray:
+        """(H, W, 3) float64 pixel estimates; black before the first sample."""
+        total, _, n = self._sums()
+        return total[..., :3] / np.maximum(n, 1)
+
+    def alpha(self) -> np.ndarray:
+        """(H, W) float64 coverage: the fraction of camera rays that hit something (1 unless the film is
+        transparent)."""
+        total, _, n = self._sums()
+        return total[..., 3] / np.maximum(n[..., 0], 1)
+
+    def variance_of_mean(self) -> np.ndarray:
+        """(H, W, 3) float64 unbiased estimate of each pixel estimate's variance, s² / n (inf below 2 samples)."""
+        total, total_sq, n = self._sums()
+        mean = total[..., :3] / np.maximum(n, 1)
+        s2 = np.maximum(total_sq - total[..., :3] * mean, 0.0) / np.maximum(n - 1, 1)
+        return np.where(n >= 2, s2 / np.maximum(n, 1), np.inf)
+
+    def rgba(self) -> np.ndarray:
+        """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the
+        render result takes."""
+        total, _, n = self._sums()
+        out = (total / np.maximum(n, 1)).astype(np.float32)
+        if not self.transparent or not np.any(n):
+            out[..., 3] = 1.0
+        return out
+
+
+class Film(FilmEstimates):
     def __init__(self, width: int, height: int, device: str, transparent: bool = False):
         self.width = width
         self.height = height
@@ -20,40 +65,16 @@ class Film:
         self.transparent = transparent
         self.sum = wp.zeros(width * height, dtype=wp.vec4d, device=device)
         self.sum_sq = wp.zeros(width * height, dtype=wp.vec3d, device=device)
+        self.counts = wp.zeros(width * height, dtype=wp.int32, device=device)
         self.bad_samples = wp.zeros(1, dtype=wp.int32, device=device)
         self.rays = wp.zeros(width * height, dtype=wp.int64, device=device)
         self.samples = 0
-        """Samples taken in every pixel so far."""
+        """Samples taken so far in every pixel still sampling (the next sample index)."""
 
-    def _image(self, arr: wp.array) -> np.ndarray:
-        return arr.numpy().reshape(self.height, self.width, -1)
-
-    def mean(self) -> np.ndarray:
-        """(H, W, 3) float64 pixel estimates; black before the first sample."""
-        return self._image(self.sum)[..., :3] / max(self.samples, 1)
-
-    def alpha(self) -> np.ndarray:
-        """(H, W) float64 coverage: the fraction of camera rays that hit something (1 unless the film is
-        transparent)."""
-        return self._image(self.sum)[..., 3] / max(self.samples, 1)
-
-    def variance_of_mean(self) -> np.ndarray:
-        """(H, W, 3) float64 unbiased estimate of each pixel estimate's variance, s² / n."""
-        n = self.samples
-        if n < 2:
-            return np.full((self.height, self.width, 3), np.inf)
-        total = self._image(self.sum)[..., :3]
-        mean = total / n
-        s2 = np.maximum(self._image(self.sum_sq) - total * mean, 0.0) / (n - 1)
-        return s2 / n
-
-    def rgba(self) -> np.ndarray:
-        """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the
-        render result takes."""
-        out = (self._image(self.sum) / max(self.samples, 1)).astype(np.float32)
-        if not self.transparent or self.samples == 0:
-            out[..., 3] = 1.0
-        return out
+    def _sums(self):
+        shape = (self.height, self.width)
+        return (self.sum.numpy().reshape(*shape, 4), self.sum_sq.numpy().reshape(*shape, 3),
+                self.counts.numpy().reshape(*shape, 1).astype(np.float64))
 
     def num_bad_samples(self) -> int:
         return int(self.bad_samples.numpy()[0])

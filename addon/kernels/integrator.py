@@ -93,6 +93,8 @@ class FilmArrays:
     bad_samples: wp.array(dtype=wp.int32)
     rays: wp.array(dtype=wp.int64)
     """Per pixel: rays traced (closest-hit and shadow), for rays/s."""
+    counts: wp.array(dtype=wp.int32)
+    """Per pixel: samples taken."""
 
 
 @wp.func
@@ -248,7 +250,9 @@ def trace_kernel(features: Features):
         width: int,
         height: int,
         region: wp.vec4i,
+        active: wp.array(dtype=wp.int32),
         pixel_offset: int,
+        sample_base: wp.array(dtype=wp.int32),
         first_sample: int,
         num_samples: int,
         seed: int,
@@ -256,7 +260,8 @@ def trace_kernel(features: Features):
         film: FilmArrays,
         sobol: wp.array(dtype=wp.uint32),
     ):
-        pixel = wp.tid() + pixel_offset
+        # The pixels still sampling (all of them unless adaptive sampling stopped some), by film index.
+        pixel = active[wp.tid() + pixel_offset]
         # The film covers the render region (x, y, width, height) of the full width x height frame.
         px = pixel % region[2] + region[0]
         py = pixel // region[2] + region[1]
@@ -266,7 +271,8 @@ def trace_kernel(features: Features):
 
         pseed = pixel_seed(seed, pixel)
         for s in range(num_samples):
-            index = first_sample + s
+            # Sample indices run on per pixel, from its count (adaptive sampling may pause and resume a pixel).
+            index = sample_base[pixel] + first_sample + s
             u_cam = wp.static(draw)(sobol, index, pseed, CAMERA_BLOCK)
             ray = generate_camera_ray(cam, px, py, width, height, u_cam[0], u_cam[1], u_cam[2], u_cam[3],
                                       wp.static(ORTHO), wp.static(DOF))
@@ -391,6 +397,7 @@ def trace_kernel(features: Features):
         film.sum[pixel] = acc
         film.sum_sq[pixel] = acc_sq
         film.rays[pixel] = film.rays[pixel] + wp.int64(rays)
+        film.counts[pixel] = film.counts[pixel] + num_samples
 
     name = "trace_paths_" + ("_".join(k for k, v in vars(features).items() if v) or "base")
     # No backward pass: nothing differentiates the renderer, and it halves the compile time.

@@ -20,6 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .film import FilmEstimates
 from .renderer import Renderer
 from .scene import Scene
 
@@ -43,7 +44,7 @@ def split_samples(first: int, count: int, weights: Sequence[float]) -> list[Samp
     return [SampleChunk(int(s), int(n)) for s, n in zip(starts, sizes)]
 
 
-class MergedFilm:
+class MergedFilm(FilmEstimates):
     """The films of several devices seen as one (same interface as :class:`film.Film` for reading)."""
 
     def __init__(self, films: list):
@@ -56,29 +57,8 @@ class MergedFilm:
         return sum(f.samples for f in self.films)
 
     def _sums(self):
-        total = sum(f.sum.numpy().astype(np.float64) for f in self.films).reshape(self.height, self.width, 4)
-        total_sq = sum(f.sum_sq.numpy().astype(np.float64) for f in self.films).reshape(self.height, self.width, 3)
-        return total, total_sq
-
-    def mean(self) -> np.ndarray:
-        return self._sums()[0][..., :3] / max(self.samples, 1)
-
-    def alpha(self) -> np.ndarray:
-        return self._sums()[0][..., 3] / max(self.samples, 1)
-
-    def variance_of_mean(self) -> np.ndarray:
-        n = self.samples
-        if n < 2:
-            return np.full((self.height, self.width, 3), np.inf)
-        total, total_sq = self._sums()
-        mean = total[..., :3] / n
-        return np.maximum(total_sq - total[..., :3] * mean, 0.0) / (n - 1) / n
-
-    def rgba(self) -> np.ndarray:
-        out = (self._sums()[0] / max(self.samples, 1)).astype(np.float32)
-        if not self.transparent or self.samples == 0:
-            out[..., 3] = 1.0
-        return out
+        parts = [f._sums() for f in self.films]
+        return tuple(sum(p[k] for p in parts) for k in range(3))
 
     def num_bad_samples(self) -> int:
         return sum(f.num_bad_samples() for f in self.films)
@@ -93,7 +73,10 @@ def merge_films(films: list) -> MergedFilm:
 
 
 class MultiDeviceRenderer:
-    """A Renderer per device; :meth:`add_samples` splits each pass between them by their measured speed."""
+    """A Renderer per device; :meth:`add_samples` splits each pass between them by their measured speed.
+    Sample indices are global (chunks), so with adaptive sampling a pixel may stop but not resume."""
+
+    per_pixel_indices = False
 
     def __init__(self, scene: Scene, devices: Sequence[str], max_bounces: int = 8, seed: int = 0,
                  threads_per_device: int | None = None, pattern: str = "SOBOL_BURLEY"):
@@ -133,6 +116,15 @@ class MultiDeviceRenderer:
                 old = self.seconds_per_sample[i]
                 self.seconds_per_sample[i] = rate if old == 0 else 0.5 * (old + rate)
         self._next_sample += count
+
+    def set_active(self, mask: np.ndarray) -> None:
+        """Only the pixels where ``mask`` (H, W) is true take further samples, on every device."""
+        for r in self.renderers:
+            r.set_active(mask)
+
+    @property
+    def active_mask(self) -> np.ndarray:
+        return self.renderers[0].active_mask
 
     def close(self) -> None:
         for r in self.renderers:

@@ -33,7 +33,11 @@ def load_kernels(device: str, features: Features | None = None) -> None:
 
 
 class Renderer:
-    """Renders ``scene`` progressively: each :meth:`add_samples` call adds samples to every pixel."""
+    """Renders ``scene`` progressively: each :meth:`add_samples` call adds samples to every active pixel."""
+
+    per_pixel_indices = True
+    """Each pixel's samples continue from its own count, so pixels may pause and resume (adaptive sampling's
+    budget allocation); a MultiDeviceRenderer lacks it."""
 
     def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
                  threads: int | None = None, pattern: str = "SOBOL_BURLEY"):
@@ -57,40 +61,67 @@ class Renderer:
         self._film_arrays.sum_sq = self.film.sum_sq
         self._film_arrays.bad_samples = self.film.bad_samples
         self._film_arrays.rays = self.film.rays
-        n_pixels = self.region[2] * self.region[3]
+        self._film_arrays.counts = self.film.counts
         self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
-        n_slices = 1 if self.threads == 1 else min(n_pixels, self.threads * SLICES_PER_THREAD)
-        bounds = np.linspace(0, n_pixels, n_slices + 1).astype(int)
-        self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-        self._pool = ThreadPoolExecutor(self.threads) if len(self._slices) > 1 else None
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self.active_mask = np.ones((self.region[3], self.region[2]), bool)
+        """(H, W) the pixels that take further samples (adaptive sampling clears converged ones)."""
+        self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
+        self._zero_base = wp.zeros(self.region[2] * self.region[3], dtype=wp.int32, device=device)
         load_kernels(device, self.features)
 
-    def _launch(self, pixel_offset: int, count: int, first_sample: int, num_samples: int) -> None:
+    def set_active(self, mask: np.ndarray) -> None:
+        """Only the pixels where ``mask`` (H, W, row 0 at the bottom) is true take further samples."""
+        self.active_mask = np.asarray(mask, bool).reshape(self.region[3], self.region[2]).copy()
+        active = np.flatnonzero(self.active_mask.reshape(-1)).astype(np.int32)
+        self.num_active = len(active)
+        self._active = wp.array(active if len(active) else np.zeros(1, np.int32), dtype=wp.int32,
+                                device=self.device)
+        # On the CPU, more slices than threads, so that a slow part of the image does not leave a core idle.
+        n_slices = 1 if self.threads == 1 else min(max(self.num_active, 1), self.threads * SLICES_PER_THREAD)
+        bounds = np.linspace(0, self.num_active, n_slices + 1).astype(int)
+        self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    def _launch(self, pixel_offset: int, count: int, base: wp.array, first_sample: int, num_samples: int) -> None:
         d = self.dscene
         wp.launch(
             self.kernel,
             dim=count,
             inputs=[d.geometry, d.instances, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
-                    wp.vec4i(*self.region), pixel_offset, first_sample, num_samples, self.seed, self.max_bounces, self._film_arrays, self._sobol],
+                    wp.vec4i(*self.region), self._active, pixel_offset, base, first_sample, num_samples,
+                    self.seed, self.max_bounces, self._film_arrays, self._sobol],
             device=self.device,
         )
 
     def add_samples(self, count: int, first: int | None = None) -> None:
-        """Take ``count`` more samples in every pixel (blocks until they are on the film): by default the next
-        sample indices of this film; ``first`` chooses them (a chunk of a frame split between devices)."""
+        """Take ``count`` more samples in every active pixel (blocks until they are on the film): by default
+        each pixel's next sample indices (from its own count); ``first`` chooses them, the same for every pixel
+        (a chunk of a frame split between devices, whose pixels all have the same count)."""
         if count <= 0:
             return
-        if self.nothing_emits:
-            self.film.samples += count
-            return
-        first = self.film.samples if first is None else first
-        if self._pool is None:
-            for offset, n in self._slices:
-                self._launch(offset, n, first, count)
+        if first is None:
+            base, first = self.film.counts, 0
         else:
-            list(self._pool.map(lambda s: self._launch(s[0], s[1], first, count), self._slices))
+            base = self._zero_base
+        if self.nothing_emits or self.num_active == 0:
+            self._count_without_tracing(count)
+            return
+        if self._pool is None or len(self._slices) == 1:
+            for offset, n in self._slices:
+                self._launch(offset, n, base, first, count)
+        else:
+            list(self._pool.map(lambda s: self._launch(s[0], s[1], base, first, count), self._slices))
         wp.synchronize_device(self.device)
+        self.film.samples += count
+
+    def _count_without_tracing(self, count: int) -> None:
+        """Samples that need no rays: nothing emits (every sample is black, the sums stay 0), or no pixel is
+        still sampling. Active pixels still count them, so that estimates divide by the right number."""
+        if self.nothing_emits and self.num_active:
+            counts = self.film.counts.numpy()
+            counts[self.active_mask.reshape(-1)] += count
+            self.film.counts.assign(counts)
         self.film.samples += count
 
     def close(self) -> None:
