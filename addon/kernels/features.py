@@ -25,6 +25,9 @@ class Features:
     """Suns with an angle, which rays leaving the scene can look into."""
     instances: bool = False
     """Instanced meshes: a top-level BVH over them."""
+    resample_lights: bool = False
+    """Many emitters to choose from: next-event estimation resamples candidates by distance and angle
+    (light_choice.py) instead of picking by power alone."""
     random_pattern: bool = False
     """Independent random numbers instead of the Owen-scrambled Sobol sequence (the "Random" pattern)."""
     split_lights: bool = False
@@ -42,6 +45,17 @@ the variance they remove (benchmarks/bench.py measures it)."""
 
 def splits_lights(scene: Scene) -> bool:
     return 0 < len(scene.lights) <= SPLIT_MAX_LIGHTS
+
+
+def resamples_lights(scene: Scene) -> bool:
+    """More entries in the light distribution than resampling draws candidates (light_choice.RIS_CANDIDATES):
+    emissive triangles, and the light objects unless they are split."""
+    from .light_choice import RIS_CANDIDATES
+
+    emissive = np.asarray(scene.material_emission, np.float64).reshape(-1, 3).max(axis=1, initial=0.0) > 0
+    tris = int(np.count_nonzero(emissive[np.asarray(scene.triangle_material)])) if len(scene.triangles) else 0
+    entries = tris + (0 if splits_lights(scene) else len(scene.lights))
+    return entries > RIS_CANDIDATES
 
 
 PATTERNS = ("SOBOL_BURLEY", "RANDOM")
@@ -63,6 +77,7 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
         suns=bool(np.any(meetable_suns(scene))),
         instances=len(scene.instances) > 0,
         split_lights=splits_lights(scene),
+        resample_lights=resamples_lights(scene),
         random_pattern=pattern == "RANDOM",
     )
 

@@ -29,6 +29,7 @@ from .analytic_lights import (
     sample_light,
     sun_pickup,
 )
+from .light_choice import LightSet, choose_light
 from .lights import pdf_emissive_triangle, sample_triangle_light
 from .traversal import Geometry, InstanceSet, closest_hit, hit_material, hit_position, hit_shading_normal, occluded
 from .offset import offset_ray_origin
@@ -40,7 +41,6 @@ from .sampling import (
     random_block,
     power_heuristic,
     sample_cosine_hemisphere,
-    sample_discrete_cdf,
 )
 
 # Russian roulette starts once this many bounces are done, so that short paths, which carry most of the
@@ -61,28 +61,6 @@ SPLIT_LIGHT_BLOCKS = wp.constant(1 << 20)
 class Materials:
     albedo: wp.array(dtype=wp.vec3)
     emission: wp.array(dtype=wp.vec3)
-
-
-@wp.struct
-class LightSet:
-    """Every emitter, and the distribution next-event estimation picks one from (lights.LightSelection)."""
-
-    cdf: wp.array(dtype=float)
-    count: int
-    """Entries of ``cdf``: the emissive triangles, then the analytic lights."""
-    triangles: wp.array(dtype=wp.int32)
-    num_triangles: int
-    triangle_pmf: wp.array(dtype=float)
-    """Per triangle of the scene: the probability that next-event estimation picks it (0: not a light)."""
-    areas: wp.array(dtype=float)
-    lights: wp.array(dtype=AnalyticLight)
-    num_lights: int
-    bvh: wp.uint64
-    """Over the lights with extent that rays can meet (camera-visible or MIS-hittable)."""
-    bvh_lights: wp.array(dtype=wp.int32)
-    suns: wp.array(dtype=wp.int32)
-    """Suns with an angle, which rays leaving the scene can look into."""
-    num_suns: int
 
 
 @wp.struct
@@ -238,6 +216,7 @@ def trace_kernel(features: Features):
     SUNS = features.suns
     INSTANCES = features.instances
     SPLIT = features.split_lights
+    RESAMPLE = features.resample_lights
     draw = random_block if features.random_pattern else sobol_block
 
     def trace_paths(
@@ -339,16 +318,19 @@ def trace_kernel(features: Features):
                 u1 = u_nee[0]
                 u2 = u_nee[1]
                 if lights.count > 0:
-                    entry = sample_discrete_cdf(lights.cdf, lights.count, u_nee[2])
+                    # u_dir[2] is free unless lights are split, and lights are resampled only when not split.
+                    choice = choose_light(lights, p, ns, u_nee[2], u_dir[2],
+                                          wp.static(RESAMPLE))
+                    entry = choice.entry
                     if entry < lights.num_triangles:
                         d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], p, p_out, n, ns,
                                                  rho, u1, u2, wp.static(INSTANCES))
-                        radiance += wp.cw_mul(throughput, d.radiance)
+                        radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                     elif wp.static(ANALYTIC and not SPLIT):
                         d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], p, p_out, n,
                                               ns, rho, u1, u2, wp.static(INSTANCES))
-                        radiance += wp.cw_mul(throughput, d.radiance)
+                        radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
                     for k in range(lights.num_lights):

@@ -71,6 +71,11 @@ def sobol_table_array(device: str) -> wp.array:
     return _tables[key]
 
 
+# Constants of 2^31 and above as typed uint32 constants: written inline, Warp would emit them as int32 literals.
+_LOWBIAS_M2 = wp.constant(wp.uint32(0x846CA68B))
+_GOLDEN = wp.constant(wp.uint32(0x9E3779B9))
+
+
 @wp.func
 def reverse_bits(x: wp.uint32) -> wp.uint32:
     x = ((x >> wp.uint32(1)) & wp.uint32(0x55555555)) | ((x & wp.uint32(0x55555555)) << wp.uint32(1))
@@ -86,13 +91,13 @@ def hash_u32(x: wp.uint32) -> wp.uint32:
     x = x ^ (x >> wp.uint32(16))
     x = x * wp.uint32(0x7FEB352D)
     x = x ^ (x >> wp.uint32(15))
-    x = x * wp.uint32(0x846CA68B)
+    x = x * _LOWBIAS_M2
     return x ^ (x >> wp.uint32(16))
 
 
 @wp.func
 def hash_combine(seed: wp.uint32, v: wp.uint32) -> wp.uint32:
-    return seed ^ (hash_u32(v) + wp.uint32(0x9E3779B9) + (seed << wp.uint32(6)) + (seed >> wp.uint32(2)))
+    return seed ^ (hash_u32(v) + _GOLDEN + (seed << wp.uint32(6)) + (seed >> wp.uint32(2)))
 
 
 @wp.func

@@ -11,7 +11,8 @@ from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
-from .integrator import LightSet, Materials
+from .integrator import Materials
+from .light_choice import LightSet, entry_geometry
 from .traversal import Geometry, InstanceSet
 from .lights import LUMINANCE, LightSelection, build_light_selection
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
@@ -96,6 +97,9 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
     ls.suns = arr(suns, wp.int32)
     ls.num_suns = len(suns)
+    geometry, scale = entry_geometry(selection, scene, float(np.pi * scene_radius(scene) ** 2))
+    ls.entry_geometry = arr(geometry, wp.vec4)
+    ls.entry_scale = arr(scale, wp.float32)
 
     instances, instance_objects = upload_instances(scene, device, smooth)
 

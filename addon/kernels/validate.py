@@ -15,10 +15,21 @@ import numpy as np
 from .scene import LIGHT_KINDS, Instances, Lights, Scene
 
 
+def cross_length(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a x b| row by row, written out per component (several times faster than np.cross on (N, 3) arrays)."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    return np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
 def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Areas of the triangles, computed in float64 so that tiny triangles far from the origin are not lost."""
-    p = vertices.astype(np.float64)[triangles]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    v = vertices.astype(np.float64)
+    p0, p1, p2 = v[triangles[:, 0]], v[triangles[:, 1]], v[triangles[:, 2]]
+    return 0.5 * cross_length(p1 - p0, p2 - p0)
 
 
 def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
@@ -57,8 +68,8 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
             area = triangle_areas(v_safe, safe_tri)
             # The kernels compute normals in float32: a triangle whose float32 cross product vanishes or
             # overflows has no usable normal there, even if float64 finds an area.
-            p = v_safe[safe_tri]
-            cross32 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+            p0, p1, p2 = v_safe[safe_tri[:, 0]], v_safe[safe_tri[:, 1]], v_safe[safe_tri[:, 2]]
+            cross32 = cross_length(p1 - p0, p2 - p0)
         # Repeated vertices, collinear ones, or too small for float32: no normal, so dropped rather than
         # shaded with garbage.
         degenerate = keep & ~((area > 0.0) & (area.astype(np.float32) > 0) & (cross32 > 0) & np.isfinite(cross32))

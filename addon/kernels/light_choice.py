@@ -1,0 +1,138 @@
+"""Which light next-event estimation samples at a shading point.
+
+Every emitter (emissive triangles and light objects) is an entry of one distribution by power
+(lights.build_light_selection). With many entries, power alone ignores where the shading point is: a light
+across the room counts as much as the one overhead. Resampled importance sampling (Talbot, Cline and Egbert,
+"Importance Resampling for Global Illumination", EGSR 2005) fixes that at little cost: RIS_CANDIDATES entries
+are drawn by power, stratified over the distribution with one shared offset, each is weighted by a rough
+unshadowed irradiance factor G at the point (distance, cosine; no ray), and one is kept with probability
+G_j / sum G. Its estimate is multiplied by ``mean(G) / G_kept``, which replaces 1 / pmf's share of the
+target: for any G > 0 wherever a light can contribute, the estimate stays unbiased, and it is exact when G is
+proportional to the true contribution. (For stratified candidates the expectation over the choice leaves
+(1/M) sum_j f(x_j) / p(x_j), a stratified estimate, hence unbiased.)
+
+MIS weights keep using the power pmf on both sides (NEE and BSDF hits), so they still sum to one.
+G gives a light below the shading point's horizon HORIZON_WEIGHT of its weight rather than none, so that an
+area light whose centre is below the horizon but part above keeps its support.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .analytic_lights import AnalyticLight
+from .sampling import sample_discrete_cdf
+
+RIS_CANDIDATES = 4
+"""Measured on blend_scenes/bench/many_lights (225 lights, 128 spp, this 2-core CPU): 4 candidates lower relMSE
+1.34x for 1-18 % more time per sample; 8 and 32 lower it no further with Sobol samples and cost more."""
+HORIZON_WEIGHT = wp.constant(0.05)
+
+
+@wp.struct
+class LightSet:
+    """Every emitter, and the distribution next-event estimation picks one from (lights.LightSelection)."""
+
+    cdf: wp.array(dtype=float)
+    count: int
+    """Entries of ``cdf``: the emissive triangles, then the analytic lights."""
+    triangles: wp.array(dtype=wp.int32)
+    num_triangles: int
+    triangle_pmf: wp.array(dtype=float)
+    """Per triangle of the scene: the probability that next-event estimation picks it (0: not a light)."""
+    areas: wp.array(dtype=float)
+    lights: wp.array(dtype=AnalyticLight)
+    num_lights: int
+    bvh: wp.uint64
+    """Over the lights with extent that rays can meet (camera-visible or MIS-hittable)."""
+    bvh_lights: wp.array(dtype=wp.int32)
+    suns: wp.array(dtype=wp.int32)
+    """Suns with an angle, which rays leaving the scene can look into."""
+    num_suns: int
+    entry_geometry: wp.array(dtype=wp.vec4)
+    entry_scale: wp.array(dtype=float)
+    """Per entry, for resampling (entry_geometry)."""
+
+
+
+@wp.struct
+class LightChoice:
+    entry: int
+    """Index into the distribution (``LightSet.cdf``)."""
+    weight: float
+    """Factor on the entry's estimate (which divides by its power pmf): 1 without resampling."""
+
+
+def entry_geometry(selection, scene, sun_area: float):
+    """Per entry of the light distribution, what ``irradiance_factor`` needs, precomputed on the host so
+    that a candidate costs two loads: (centre, floor²) and the irradiance per unit power (negative for a
+    sun, whose "centre" is then the direction towards it and the factor -1 / sun_area)."""
+    import numpy as np
+
+    from .scene import LIGHT_KINDS
+
+    tris = selection.triangles
+    v = scene.vertices[scene.triangles[tris]].astype(np.float64) if len(tris) else np.zeros((0, 3, 3))
+    from .validate import triangle_areas
+
+    areas = triangle_areas(scene.vertices, scene.triangles[tris]) if len(tris) else np.zeros(0)
+    tri_geo = np.c_[v.mean(axis=1), areas]
+    tri_scale = np.full(len(tris), 0.5 / np.pi)
+    L = scene.lights
+    if selection.split_analytic or len(L) == 0:
+        return tri_geo.astype(np.float32), tri_scale.astype(np.float32)
+    kind = L.kind
+    sun = kind == LIGHT_KINDS["SUN"]
+    area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
+    centre = np.where(sun[:, None], -L.direction, L.position).astype(np.float64)
+    floor2 = np.where(area, L.area, L.radius.astype(np.float64) ** 2)
+    scale = np.where(sun, -1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
+    geo = np.concatenate([tri_geo, np.c_[centre, floor2]])
+    return geo.astype(np.float32), np.concatenate([tri_scale, scale]).astype(np.float32)
+
+
+@wp.func
+def irradiance_factor(lights: LightSet, entry: int, p: wp.vec3, ns: wp.vec3) -> float:
+    """G: irradiance at p from entry ``entry`` per unit of its power, roughly (centre point, no visibility,
+    no emitter-side cosine), the way its power was counted (lights.triangle_powers, upload.analytic_powers)."""
+    g = lights.entry_geometry[entry]
+    scale = lights.entry_scale[entry]
+    centre = wp.vec3(g[0], g[1], g[2])
+    if scale < 0.0:  # a sun: centre is the direction towards it
+        return -scale * (wp.max(wp.dot(ns, centre), 0.0) + HORIZON_WEIGHT)
+    to = centre - p
+    d2 = wp.dot(to, to)
+    cos_s = float(1.0)
+    if d2 > 0.0:
+        cos_s = wp.dot(ns, to) / wp.sqrt(d2)
+    return scale * (wp.max(cos_s, 0.0) + HORIZON_WEIGHT) / wp.max(d2, wp.max(g[3], 1.0e-12))
+
+
+@wp.func
+def choose_light(lights: LightSet, p: wp.vec3, ns: wp.vec3, u_select: float, u_keep: float,
+                 resample: bool) -> LightChoice:
+    """The entry to sample from p (see the module's docstring); ``resample`` is a compile-time constant."""
+    c = LightChoice()
+    if not resample:
+        c.entry = sample_discrete_cdf(lights.cdf, lights.count, u_select)
+        c.weight = 1.0
+        return c
+    total = float(0.0)
+    kept = int(-1)
+    kept_g = float(0.0)
+    u = u_keep
+    for j in range(RIS_CANDIDATES):
+        entry = sample_discrete_cdf(lights.cdf, lights.count, (float(j) + u_select) / float(RIS_CANDIDATES))
+        g = irradiance_factor(lights, entry, p, ns)
+        total += g
+        # Streaming choice with one uniform, rescaled after each test so it stays uniform.
+        share = g / total
+        if u < share:
+            kept = entry
+            kept_g = g
+            u = u / share
+        else:
+            u = (u - share) / (1.0 - share)
+    c.entry = kept
+    c.weight = (total / float(RIS_CANDIDATES)) / kept_g
+    return c
