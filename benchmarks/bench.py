@@ -6,11 +6,13 @@
 For each scene of blend_scenes/bench/ (at its 96 x 96 resolution):
 - a converged reference: Cycles at ``--ref-spp`` samples (cached in benchmarks/results/ref_<scene>.exr);
 - for each time budget, each renderer's image: warptrace and Cycles through bpy's render call with their
-  time limits (CPU, Cycles' settings matched as in benchmarks/render_cycles_reference.py), Mitsuba 3
+  time limits (CPU, Cycles' settings matched as in benchmarks/render_cycles_reference.py, and both with their
+  default adaptive sampling, noise threshold 0.01), Mitsuba 3
   (``llvm_ad_rgb``, the same triangles and camera through benchmarks/mitsuba_scene.py) at the sample count
   that fits the budget; the seconds are the wall clock of the whole render call;
 - relMSE = mean((x - r)² / (r² + 0.01)) over pixels and channels, and efficiency = 1 / (relMSE x seconds).
-Also: export and BVH seconds, first-pixel time (cold and warm kernel cache), samples per second.
+Also: export and BVH seconds, first-pixel time in a fresh process with a cold and a warm kernel cache
+(benchmarks/first_pixel.py), samples and rays per second.
 Writes benchmarks/results/bench.json, bench.png (log-log error against time per scene) and bench.md (the
 summary table the README shows), with a progress line as it goes.
 """
@@ -71,11 +73,19 @@ def render_to_rgb(scene, path: str) -> tuple[np.ndarray, float]:
     return np.stack([ch[c] for c in "RGB"], axis=-1), seconds
 
 
+NOISE_THRESHOLD = 0.01
+"""Both renderers' default adaptive sampling threshold, used in the time ladders (not for references)."""
+
+
 def cycles_render(name: str, budget: float | None, samples: int, tmp: str, seed: int = 0):
     scene = open_scene(name)
     ours = scene.warptrace
     configure_cycles(scene, samples, ours.max_bounces, seed, ours.pixel_filter_type, ours.filter_width)
     scene.cycles.time_limit = budget or 0.0
+    if budget:
+        scene.cycles.use_adaptive_sampling = True
+        scene.cycles.adaptive_threshold = NOISE_THRESHOLD
+        scene.cycles.adaptive_min_samples = 0
     return render_to_rgb(scene, os.path.join(tmp, "cycles.exr"))
 
 
@@ -86,8 +96,10 @@ def warptrace_render(name: str, budget: float, tmp: str, seed: int = 0):
     scene.warptrace.time_limit = budget
     scene.warptrace.seed = seed
     scene.warptrace.device = "CPU"
+    scene.warptrace.use_adaptive_sampling = True
+    scene.warptrace.noise_threshold = NOISE_THRESHOLD
     image, seconds = render_to_rgb(scene, os.path.join(tmp, "warptrace.exr"))
-    return image, seconds, int(last_render.get("samples", 0))
+    return image, seconds, dict(last_render)
 
 
 def reference(name: str, ref_spp: int, tmp: str) -> np.ndarray:
@@ -116,13 +128,32 @@ def scene_stats(name: str) -> dict:
     r.add_samples(1)
     first_pixel_s = time.perf_counter() - t
     r.close()
+    first = first_pixel_times(exported)
     triangles = int(exported.num_triangles + len(exported.instances.triangles))
     drawn = int(exported.num_triangles + sum(
         int(exported.instances.mesh_triangle_start[m + 1] - exported.instances.mesh_triangle_start[m])
         for m in exported.instances.instance_mesh))
     return {"export_s": export_s, "sanitize_bvh_upload_s": setup_s, "first_pass_1spp_s": first_pixel_s,
+            "first_pixel_cold_s": first[0], "first_pixel_warm_s": first[1],
             "triangles_stored": triangles, "triangles_drawn": drawn, "lights": len(exported.lights),
             "width": exported.width, "height": exported.height}
+
+
+def first_pixel_times(exported) -> tuple[float, float]:
+    """Seconds from creating the renderer to the first sample, in a fresh process, with an empty kernel cache
+    (cold: the integrator compiles) and then with that cache (warm)."""
+    import subprocess
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "scene.npz")
+        exported.save_npz(path)
+        for _ in range(2):
+            res = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "first_pixel.py"), path,
+                                  "--cache", os.path.join(tmp, "kernels")], capture_output=True, text=True)
+            line = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
+            out.append(json.loads(line[-1])["first_pixel_s"] if line else float("nan"))
+    return out[0], out[1]
 
 
 def mitsuba_ladder(name: str, budgets: list[float], bounces: int) -> list[dict]:
@@ -161,8 +192,11 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
             entry = {"stats": scene_stats(name), "runs": []}
             progress(f"{name}: {entry['stats']}")
             for b in budgets:
-                img, secs, spp = warptrace_render(name, b, tmp, seed=len(entry["runs"]))
-                entry["runs"].append({"renderer": "warptrace", "budget": b, "seconds": secs, "spp": spp,
+                img, secs, info = warptrace_render(name, b, tmp, seed=len(entry["runs"]))
+                entry["runs"].append({"renderer": "warptrace", "budget": b, "seconds": secs,
+                                      "spp": int(info.get("samples", 0)),
+                                      "mean_pixel_spp": info.get("mean_pixel_samples"),
+                                      "trace_seconds": info.get("seconds"), "rays": info.get("rays"),
                                       "rel_mse": rel_mse(img, ref)})
                 img, secs = cycles_render(name, b, 1 << 20, tmp, seed=1 + len(entry["runs"]))
                 entry["runs"].append({"renderer": "cycles", "budget": b, "seconds": secs, "rel_mse": rel_mse(img, ref)})
@@ -187,22 +221,42 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
 
 
 def summary(results: dict) -> str:
-    """Markdown: per scene, each renderer's median efficiency over the ladder, and warptrace's ratio to the
-    better of the others."""
-    lines = ["| scene | warptrace | Cycles | Mitsuba 3 | warptrace / best other |", "| --- | --- | --- | --- | --- |"]
+    """Markdown: per scene, each renderer's median efficiency over the ladder and warptrace's ratio to the
+    better of the others; then warptrace's costs per scene."""
+    lines = ["| scene | warptrace | Cycles | Mitsuba 3 | warptrace / Cycles | warptrace / Mitsuba |",
+             "| --- | --- | --- | --- | --- | --- |"]
+
+    def fmt(v, f="{:.3g}"):
+        return f.format(v) if v is not None and np.isfinite(v) else "—"
+
     for name, entry in results["scenes"].items():
         eff = {}
         for who in ("warptrace", "cycles", "mitsuba"):
             vals = [r["efficiency"] for r in entry["runs"] if r["renderer"] == who]
             eff[who] = float(np.median(vals)) if vals else None
-        others = [v for k, v in eff.items() if k != "warptrace" and v]
-        ratio = eff["warptrace"] / max(others) if others and eff["warptrace"] else None
-
-        def fmt(v):
-            return f"{v:.3g}" if v else "—"
-
+        ratio = {k: eff["warptrace"] / eff[k] if eff[k] and eff["warptrace"] else None for k in ("cycles", "mitsuba")}
         lines.append(f"| {name} | {fmt(eff['warptrace'])} | {fmt(eff['cycles'])} | {fmt(eff['mitsuba'])} | "
-                     f"{f'{ratio:.2f}×' if ratio else '—'} |")
+                     f"{fmt(ratio['cycles'], '{:.2f}×')} | {fmt(ratio['mitsuba'], '{:.2f}×')} |")
+    lines += ["", "| scene | triangles drawn | export s | BVH + upload s | first pixel cold / warm s | "
+              "M samples/s | M rays/s |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, entry in results["scenes"].items():
+        st = entry["stats"]
+        runs = [r for r in entry["runs"] if r["renderer"] == "warptrace" and r.get("trace_seconds")]
+        pixels = st["width"] * st["height"]
+        sps = np.median([pixels * r["mean_pixel_spp"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
+        rps = np.median([r["rays"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
+        lines.append(f"| {name} | {st['triangles_drawn']:,} | {st['export_s']:.2f} | {st['sanitize_bvh_upload_s']:.2f} | "
+                     f"{fmt(st.get('first_pixel_cold_s'), '{:.1f}')} / {fmt(st.get('first_pixel_warm_s'), '{:.2f}')} | "
+                     f"{fmt(sps, '{:.2f}')} | {fmt(rps, '{:.1f}')} |")
+    rows = [r for r in results.get("scaling_cpu", []) if "error" not in r]
+    if rows:
+        lines += ["", "| triangles | export s | BVH + upload s | first pass s | M samples/s | M rays/s | "
+                  "peak host MiB |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        for r in rows:
+            lines.append(f"| {r['triangles']:,} | {r.get('export_s', float('nan')):.2f} | "
+                         f"{r['sanitize_bvh_upload_s']:.2f} | {r['first_pass_s']:.3f} | "
+                         f"{r['samples_per_s'] / 1e6:.2f} | {r['rays_per_s'] / 1e6:.1f} | "
+                         f"{r['peak_rss_bytes'] / 2**20:.0f} |")
     return "\n".join(lines)
 
 
@@ -234,9 +288,16 @@ def main(argv=None) -> None:
     ap.add_argument("--budgets", nargs="*", type=float, default=[0.5, 1.0, 2.0, 4.0])
     ap.add_argument("--ref-spp", type=int, default=2048)
     ap.add_argument("--no-mitsuba", action="store_true")
+    ap.add_argument("--scaling-max", type=int, default=10_000_000,
+                    help="largest triangle count of the growth measurement (0: skip it)")
     args = ap.parse_args(argv)
     os.makedirs(RESULTS, exist_ok=True)
     results = run(args.scenes, args.budgets, args.ref_spp, not args.no_mitsuba)
+    if args.scaling_max:
+        from benchmarks.scaling import run as scaling_run
+
+        progress("growth with triangle count (benchmarks/scaling.py)")
+        results["scaling_cpu"] = scaling_run("cpu", args.scaling_max, export=True)
     with open(os.path.join(RESULTS, "bench.json"), "w") as f:
         json.dump(results, f, indent=1)
     table = summary(results)

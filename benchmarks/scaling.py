@@ -64,10 +64,13 @@ def export_seconds(triangles: int) -> float:
     """Build the grid in Blender and time export_scene on it (best of two)."""
     import bpy
 
+    import addon
     from addon.engine.errors import ErrorLog
     from addon.engine.export import export_scene
     from blend_scenes import builders
 
+    if not hasattr(bpy.types.Scene, "warptrace"):
+        addon.register()
     builders.empty_scene(SIZE, SIZE)
     n = max(1, int(math.sqrt(triangles / 2)))
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=n + 1, y_subdivisions=n + 1, size=10.0)

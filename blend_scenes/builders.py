@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import os
+
 import bpy
 
 
@@ -140,3 +142,16 @@ def camera(location, rotation_deg, lens: float = 50.0, sensor: float = 36.0, cli
     bpy.context.scene.collection.objects.link(ob)
     bpy.context.scene.camera = ob
     return ob
+
+
+def build_scenes(scenes: dict, folder: str, argv: list[str] | None = None) -> None:
+    """Build and save ``scenes`` (name -> builder) as ``folder/<name>.blend``: those named on the command
+    line after ``--`` (or as plain arguments), or all of them."""
+    import sys
+
+    if argv is None:
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+    for name in [a for a in argv if a in scenes] or list(scenes):
+        scenes[name]()
+        bpy.ops.wm.save_as_mainfile(filepath=os.path.join(folder, f"{name}.blend"), compress=True)
+        print(f"wrote {name}.blend", flush=True)

@@ -122,13 +122,5 @@ SCENES = {"cornell": cornell, "sun_room": sun_room, "million": million, "instanc
           "many_lights": many_lights}
 
 
-def build_all(names=None) -> None:
-    for name in names or SCENES:
-        SCENES[name]()
-        bpy.ops.wm.save_as_mainfile(filepath=os.path.join(HERE, f"{name}.blend"), compress=True)
-        print(f"wrote {name}.blend", flush=True)
-
-
 if __name__ == "__main__":
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    build_all([a for a in argv if a in SCENES] or None)
+    builders.build_scenes(SCENES, HERE)

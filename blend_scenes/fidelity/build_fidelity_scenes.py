@@ -370,13 +370,5 @@ SCENES = {
 }
 
 
-def build_all(names=None) -> None:
-    for name in names or SCENES:
-        SCENES[name]()
-        bpy.ops.wm.save_as_mainfile(filepath=os.path.join(HERE, f"{name}.blend"), compress=True)
-        print(f"wrote {name}.blend", flush=True)
-
-
 if __name__ == "__main__":
-    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    build_all([a for a in argv if a in SCENES] or None)
+    builders.build_scenes(SCENES, HERE)

@@ -157,7 +157,4 @@ SCENES = {
 
 
 if __name__ == "__main__":
-    for name, build in SCENES.items():
-        build()
-        bpy.ops.wm.save_as_mainfile(filepath=os.path.join(HERE, f"{name}.blend"), compress=True)
-        print(f"wrote {name}.blend")
+    builders.build_scenes(SCENES, HERE)
