@@ -39,6 +39,9 @@ from addon.engine.errors import ErrorLog  # noqa: E402
 from addon.engine.export import export_scene  # noqa: E402
 from addon.engine.final_render import last_render  # noqa: E402
 from addon.kernels import Renderer  # noqa: E402
+from addon.kernels.features import features_of  # noqa: E402
+from addon.kernels.renderer import load_kernels  # noqa: E402
+from addon.kernels.validate import sanitize_scene  # noqa: E402
 from benchmarks.exr import read_exr, write_exr  # noqa: E402
 from benchmarks.render_cycles_reference import configure_cycles  # noqa: E402
 
@@ -121,6 +124,8 @@ def scene_stats(name: str) -> dict:
     t = time.perf_counter()
     exported = export_scene(depsgraph, ErrorLog())
     export_s = time.perf_counter() - t
+    # Kernels first (compiled or loaded from the cache): their time is the first-pixel measurement's.
+    load_kernels("cpu", features_of(sanitize_scene(exported)[0]))
     t = time.perf_counter()
     r = Renderer(exported, device="cpu", max_bounces=scene.warptrace.max_bounces)
     setup_s = time.perf_counter() - t
