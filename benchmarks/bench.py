@@ -80,26 +80,26 @@ NOISE_THRESHOLD = 0.01
 """Both renderers' default adaptive sampling threshold, used in the time ladders (not for references)."""
 
 
-def cycles_render(name: str, budget: float | None, samples: int, tmp: str, seed: int = 0):
+def cycles_render(name: str, budget: float | None, samples: int, tmp: str, seed: int = 0, adaptive: bool = False):
     scene = open_scene(name)
     ours = scene.warptrace
     configure_cycles(scene, samples, ours.max_bounces, seed, ours.pixel_filter_type, ours.filter_width)
     scene.cycles.time_limit = budget or 0.0
-    if budget:
+    if adaptive:
         scene.cycles.use_adaptive_sampling = True
         scene.cycles.adaptive_threshold = NOISE_THRESHOLD
         scene.cycles.adaptive_min_samples = 0
     return render_to_rgb(scene, os.path.join(tmp, "cycles.exr"))
 
 
-def warptrace_render(name: str, budget: float, tmp: str, seed: int = 0):
+def warptrace_render(name: str, budget: float, tmp: str, seed: int = 0, adaptive: bool = True):
     scene = open_scene(name)
     scene.render.engine = "WARPTRACE"
     scene.warptrace.samples = 1 << 24
     scene.warptrace.time_limit = budget
     scene.warptrace.seed = seed
     scene.warptrace.device = "CPU"
-    scene.warptrace.use_adaptive_sampling = True
+    scene.warptrace.use_adaptive_sampling = adaptive
     scene.warptrace.noise_threshold = NOISE_THRESHOLD
     image, seconds = render_to_rgb(scene, os.path.join(tmp, "warptrace.exr"))
     return image, seconds, dict(last_render)
@@ -197,22 +197,25 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
             entry = {"stats": scene_stats(name), "runs": []}
             progress(f"{name}: {entry['stats']}")
             for b in budgets:
-                img, secs, info = warptrace_render(name, b, tmp, seed=len(entry["runs"]))
-                entry["runs"].append({"renderer": "warptrace", "budget": b, "seconds": secs,
-                                      "spp": int(info.get("samples", 0)),
-                                      "mean_pixel_spp": info.get("mean_pixel_samples"),
-                                      "trace_seconds": info.get("seconds"), "rays": info.get("rays"),
-                                      "rel_mse": rel_mse(img, ref)})
-                img, secs = cycles_render(name, b, 1 << 20, tmp, seed=1 + len(entry["runs"]))
-                entry["runs"].append({"renderer": "cycles", "budget": b, "seconds": secs, "rel_mse": rel_mse(img, ref)})
-                progress(f"{name}: budget {b} s: warptrace relMSE {entry['runs'][-2]['rel_mse']:.3g} in "
-                         f"{entry['runs'][-2]['seconds']:.2f} s, cycles {entry['runs'][-1]['rel_mse']:.3g} in "
-                         f"{entry['runs'][-1]['seconds']:.2f} s")
+                for adaptive in (True, False):
+                    variant = "adaptive" if adaptive else "plain"
+                    img, secs, info = warptrace_render(name, b, tmp, seed=len(entry["runs"]), adaptive=adaptive)
+                    entry["runs"].append({"renderer": "warptrace", "variant": variant, "budget": b, "seconds": secs,
+                                          "spp": int(info.get("samples", 0)),
+                                          "mean_pixel_spp": info.get("mean_pixel_samples"),
+                                          "trace_seconds": info.get("seconds"), "rays": info.get("rays"),
+                                          "rel_mse": rel_mse(img, ref)})
+                    img, secs = cycles_render(name, b, 1 << 20, tmp, seed=1 + len(entry["runs"]), adaptive=adaptive)
+                    entry["runs"].append({"renderer": "cycles", "variant": variant, "budget": b, "seconds": secs,
+                                          "rel_mse": rel_mse(img, ref)})
+                    progress(f"{name}: budget {b} s, {variant}: warptrace relMSE {entry['runs'][-2]['rel_mse']:.3g} "
+                             f"in {entry['runs'][-2]['seconds']:.2f} s, cycles {entry['runs'][-1]['rel_mse']:.3g} in "
+                             f"{entry['runs'][-1]['seconds']:.2f} s")
             if with_mitsuba:
                 try:
                     bounces = open_scene(name).warptrace.max_bounces
                     for m in mitsuba_ladder(name, budgets, bounces):
-                        entry["runs"].append({"renderer": "mitsuba", "budget": m["budget"], "seconds": m["seconds"],
+                        entry["runs"].append({"renderer": "mitsuba", "variant": "plain", "budget": m["budget"], "seconds": m["seconds"],
                                               "spp": m["spp"], "rel_mse": rel_mse(m["image"], ref)})
                         progress(f"{name}: mitsuba {m['spp']} spp relMSE {entry['runs'][-1]['rel_mse']:.3g} in "
                                  f"{m['seconds']:.2f} s")
@@ -225,20 +228,33 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
     return results
 
 
+def best_efficiency(entry: dict) -> dict:
+    """Per renderer, the median efficiency over the ladder of its better variant (adaptive sampling on or
+    off): each renderer is compared at its best."""
+    out = {}
+    for who in ("warptrace", "cycles", "mitsuba"):
+        medians = []
+        for variant in ("adaptive", "plain"):
+            vals = [r["efficiency"] for r in entry["runs"] if r["renderer"] == who and r.get("variant") == variant]
+            if vals:
+                medians.append(float(np.median(vals)))
+        out[who] = max(medians) if medians else None
+    return out
+
+
 def summary(results: dict) -> str:
     """Markdown: per scene, each renderer's median efficiency over the ladder and warptrace's ratio to the
     better of the others; then warptrace's costs per scene."""
-    lines = ["| scene | warptrace | Cycles | Mitsuba 3 | warptrace / Cycles | warptrace / Mitsuba |",
+    lines = ["Median efficiency 1 / (relMSE x seconds) over the time ladder; warptrace and Cycles each with the "
+             "better of adaptive sampling on (threshold 0.01) and off.", "",
+             "| scene | warptrace | Cycles | Mitsuba 3 | warptrace / Cycles | warptrace / Mitsuba |",
              "| --- | --- | --- | --- | --- | --- |"]
 
     def fmt(v, f="{:.3g}"):
         return f.format(v) if v is not None and np.isfinite(v) else "—"
 
     for name, entry in results["scenes"].items():
-        eff = {}
-        for who in ("warptrace", "cycles", "mitsuba"):
-            vals = [r["efficiency"] for r in entry["runs"] if r["renderer"] == who]
-            eff[who] = float(np.median(vals)) if vals else None
+        eff = best_efficiency(entry)
         ratio = {k: eff["warptrace"] / eff[k] if eff[k] and eff["warptrace"] else None for k in ("cycles", "mitsuba")}
         lines.append(f"| {name} | {fmt(eff['warptrace'])} | {fmt(eff['cycles'])} | {fmt(eff['mitsuba'])} | "
                      f"{fmt(ratio['cycles'], '{:.2f}×')} | {fmt(ratio['mitsuba'], '{:.2f}×')} |")
@@ -246,7 +262,8 @@ def summary(results: dict) -> str:
               "M samples/s | M rays/s |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for name, entry in results["scenes"].items():
         st = entry["stats"]
-        runs = [r for r in entry["runs"] if r["renderer"] == "warptrace" and r.get("trace_seconds")]
+        runs = [r for r in entry["runs"] if r["renderer"] == "warptrace" and r.get("variant") == "plain"
+                and r.get("trace_seconds")]
         pixels = st["width"] * st["height"]
         sps = np.median([pixels * r["mean_pixel_spp"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
         rps = np.median([r["rays"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
@@ -274,15 +291,17 @@ def plot(results: dict, path: str) -> None:
     names = list(results["scenes"])
     fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False)
     for ax, name in zip(axes[0], names):
-        for who, style in (("warptrace", "o-"), ("cycles", "s-"), ("mitsuba", "^-")):
-            runs = [r for r in results["scenes"][name]["runs"] if r["renderer"] == who]
+        for who, variant, style in (("warptrace", "adaptive", "o-"), ("warptrace", "plain", "o:"),
+                                    ("cycles", "adaptive", "s-"), ("cycles", "plain", "s:"), ("mitsuba", "plain", "^-")):
+            runs = [r for r in results["scenes"][name]["runs"] if r["renderer"] == who and r.get("variant") == variant]
             if runs:
-                ax.loglog([r["seconds"] for r in runs], [r["rel_mse"] for r in runs], style, label=who)
+                label = who if who == "mitsuba" else f"{who} ({variant})"
+                ax.loglog([r["seconds"] for r in runs], [r["rel_mse"] for r in runs], style, label=label)
         ax.set_title(name)
         ax.set_xlabel("seconds (whole render call)")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("relMSE")
-    axes[0][0].legend()
+    axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

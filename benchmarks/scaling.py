@@ -3,7 +3,7 @@ samples/s, rays/s, peak host memory and GPU memory.
 
     .venv/bin/python benchmarks/scaling.py [--device cpu] [--max-triangles 10000000] [--export] [--json out.json]
 
-Each size runs in a fresh process, so that its peak resident memory (ru_maxrss) is its own. The scene is a
+Each size runs in a fresh process, so that its peak resident memory (VmHWM) is its own. The scene is a
 wavy grid (so rays bounce between its hills) under a sphere light, 128 x 128 pixels, 8 bounces. With
 ``--export`` (needs bpy) the same grid is also built in Blender and ``export_scene`` is timed; without bpy (the
 GPU machine) the grid is built in numpy only.
@@ -84,6 +84,19 @@ def export_seconds(triangles: int) -> float:
     return best
 
 
+def peak_rss_bytes() -> int:
+    """This process's peak resident memory: VmHWM (reset by exec, unlike ru_maxrss, which a child started by a
+    big parent inherits), or ru_maxrss where /proc is missing."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
 def gpu_used_bytes(device: str) -> int:
     import warp as wp
 
@@ -104,7 +117,7 @@ def measure_one(triangles: int, device: str, export: bool) -> dict:
     out = {"triangles_asked": triangles, "device": device}
     if export:
         out["export_s"] = export_seconds(triangles)
-    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    rss_before = peak_rss_bytes()
     scene = numpy_scene(triangles)
     out["triangles"] = int(len(scene.triangles))
     t = time.perf_counter()
@@ -126,7 +139,7 @@ def measure_one(triangles: int, device: str, export: bool) -> dict:
     out["gpu_bytes"] = gpu_used_bytes(device) - gpu_before
     wp.synchronize()
     r.close()
-    out["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    out["peak_rss_bytes"] = peak_rss_bytes()
     out["rss_before_scene_bytes"] = rss_before
     return out
 
