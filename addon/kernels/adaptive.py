@@ -37,11 +37,12 @@ def min_samples(setting: int) -> int:
 
 
 def next_check(samples: int, first: int) -> int:
-    """The next sample count at which convergence is checked: ``first``, then every eighth more (at least 4),
-    so that a long render spends little time checking and a short one reacts quickly."""
+    """The next sample count at which convergence is checked: ``first``, then every quarter more (at least 8),
+    so that a long render spends little time checking and passes stay long enough to keep every core busy
+    (passes of a few samples over half the pixels ran at 60 % of the speed of full passes on the CPU)."""
     if samples < first:
         return first
-    return samples + max(4, samples // 8)
+    return samples + max(8, samples // 4)
 
 
 def pixel_noise(film) -> np.ndarray:
