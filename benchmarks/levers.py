@@ -130,9 +130,11 @@ def main(argv=None) -> None:
     for name in args.scenes:
         scene, bounces = export(name)
         ref = read_rgb(os.path.join(RESULTS, f"ref_{name}.exr"))
-        rate = raw_ray_rate(scene)
-        print(f"[levers] {name}: Warp mesh_query_ray alone {rate / 1e6:.2f} M rays/s on one CPU thread", flush=True)
-        rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
+        if not len(scene.instances):  # the raw rate is of the world mesh alone
+            rate = raw_ray_rate(scene)
+            print(f"[levers] {name}: Warp mesh_query_ray alone {rate / 1e6:.2f} M rays/s on one CPU thread",
+                  flush=True)
+            rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
         base = features.features_of(scene)
         for name_, applies in (("sobol", True), ("split", base.split_lights), ("ris", base.resample_lights),
                                ("adaptive", True)):
