@@ -60,6 +60,13 @@ def warptrace_render(scene: Scene, spp: int, bounces: int, device: str, seed: in
     return img, seconds, setup, rays
 
 
+def dump(rows: list, path: str | None) -> None:
+    """Write the rows so far (a run cut short by a time limit keeps what it measured)."""
+    if path:
+        with open(path, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("npz", nargs="+")
@@ -96,6 +103,7 @@ def main(argv=None) -> None:
                              "msamples_per_s": scene.width * scene.height * spp / secs / 1e6,
                              "grays_per_s": rays / secs / 1e9})
                 print(f"[gpu_vs_mitsuba] {rows[-1]}", flush=True)
+                dump(rows, args.json)
             if have_mitsuba:
                 try:
                     t0 = time.perf_counter()
@@ -106,13 +114,12 @@ def main(argv=None) -> None:
                                  "load_warmup_render_s": total, "rel_mse": e, "efficiency": 1 / (e * secs),
                                  "msamples_per_s": scene.width * scene.height * spp / secs / 1e6})
                     print(f"[gpu_vs_mitsuba] {rows[-1]}", flush=True)
+                    dump(rows, args.json)
                 except Exception as ex:  # noqa: BLE001 - record why, keep going with the other scenes
                     print(f"[gpu_vs_mitsuba] {name}: Mitsuba failed: {type(ex).__name__}: {ex}", flush=True)
                     rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "spp": spp,
                                  "error": f"{type(ex).__name__}: {ex}"[:500]})
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+    dump(rows, args.json)
 
 
 if __name__ == "__main__":

@@ -144,11 +144,12 @@ def measure_one(triangles: int, device: str, export: bool) -> dict:
     return out
 
 
-def run(device: str, max_triangles: int, export: bool) -> list[dict]:
+def run(device: str, max_triangles: int, export: bool, min_triangles: int = 1000, size: int = SIZE) -> list[dict]:
     rows = []
-    n = 1000
+    n = min_triangles
     while n <= max_triangles:
-        cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--device", device] + (["--export"] if export else [])
+        cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--device", device, "--size", str(size)] \
+            + (["--export"] if export else [])
         res = subprocess.run(cmd, capture_output=True, text=True)
         line = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
         if res.returncode != 0 or not line:
@@ -167,17 +168,21 @@ def run(device: str, max_triangles: int, export: bool) -> list[dict]:
 
 
 def main(argv=None) -> None:
+    global SIZE
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--max-triangles", type=int, default=10_000_000)
+    ap.add_argument("--min-triangles", type=int, default=1000)
+    ap.add_argument("--size", type=int, default=SIZE, help="image width and height (1024 to fill a GPU)")
     ap.add_argument("--export", action="store_true", help="also time export_scene through bpy")
     ap.add_argument("--json", help="write the rows here")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    SIZE = args.size
     if args.one:
         print(json.dumps(measure_one(args.one, args.device, args.export)))
         return
-    rows = run(args.device, args.max_triangles, args.export)
+    rows = run(args.device, args.max_triangles, args.export, args.min_triangles, args.size)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)
