@@ -46,8 +46,11 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     """Copy a sanitized scene to ``device`` and build its BVH (Warp's default builder for the device)."""
     init_warp()
     tris = np.ascontiguousarray(scene.triangles, np.int32)
-    areas = triangle_areas(scene.vertices, tris).astype(np.float32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
+    # Areas matter only where a triangle emits (its power, and the pdf of a point on it); elsewhere 0.
+    emissive = np.flatnonzero(np.any(emission_per_triangle > 0, axis=1))
+    areas = np.zeros(len(tris), np.float32)
+    areas[emissive] = triangle_areas(scene.vertices, tris[emissive])
     selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene), splits_lights(scene))
     # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
     # gets one of zero area, which the watertight test never hits (its determinant is 0).
@@ -97,7 +100,7 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
     ls.suns = arr(suns, wp.int32)
     ls.num_suns = len(suns)
-    geometry, scale = entry_geometry(selection, scene, float(np.pi * scene_radius(scene) ** 2))
+    geometry, scale = entry_geometry(selection, scene, sun_area(scene))
     ls.entry_geometry = arr(geometry, wp.vec4)
     ls.entry_scale = arr(scale, wp.float32)
 
@@ -129,6 +132,14 @@ def scene_radius(scene: Scene) -> float:
     return max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
 
+def sun_area(scene: Scene) -> float:
+    """π R² of the sphere around the scene: the area a sun's irradiance is counted over as power (1 without a
+    sun, where nothing uses it; the scene radius costs a pass over every vertex)."""
+    if not np.any(scene.lights.kind == LIGHT_KINDS["SUN"]):
+        return 1.0
+    return float(np.pi * scene_radius(scene) ** 2)
+
+
 def analytic_powers(scene: Scene) -> np.ndarray:
     """Power of each light object, the weight next-event estimation picks it with (0 if it lights no diffuse
     surface). Spot lights count the cone's share of the sphere; suns their irradiance over the scene."""
@@ -146,7 +157,9 @@ def analytic_powers(scene: Scene) -> np.ndarray:
     power = np.where(kind == LIGHT_KINDS["SPOT"], power * cone, power)
     omc = L.one_minus_cos_half.astype(np.float64)
     irradiance = np.where(omc > 0, lum * np.pi * omc * (2 - omc), lum)
-    power = np.where(kind == LIGHT_KINDS["SUN"], irradiance * np.pi * scene_radius(scene) ** 2, power)
+    sun = kind == LIGHT_KINDS["SUN"]
+    if sun.any():
+        power = np.where(sun, irradiance * sun_area(scene), power)
     area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
     power = np.where(area, lum * np.pi * L.area.astype(np.float64), power)
     return np.where((L.flags & LIGHT_FLAGS["VISIBLE_DIFFUSE"]) != 0, power, 0.0)

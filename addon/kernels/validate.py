@@ -39,7 +39,8 @@ def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
 
 
 def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
-    """Return a copy of ``scene`` that renders without NaN, leaks or crashes, and the warnings explaining why.
+    """Return a version of ``scene`` that renders without NaN, leaks or crashes (sharing the arrays that need
+    no repair), and the warnings explaining why.
 
     - Triangles with a NaN or infinite vertex, or of zero area (repeated or collinear vertices), are dropped.
     - A triangle material index out of range is an exporter bug, not user input: it raises ValueError.
@@ -108,10 +109,19 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
     if scene.width < 1 or scene.height < 1:
         raise ValueError(f"image size {scene.width} x {scene.height} has no pixels")
 
+    # Nothing dropped (the usual case): the arrays are kept as they are, not copied (a 1.6 M-triangle mesh's
+    # corner normals alone are 58 MB).
+    all_kept = bool(keep.all())
+
+    def kept(a):
+        return a if all_kept else a[keep]
+
     normals = scene.corner_normals
     if normals is not None:
-        # A non-finite normal becomes 0, which the integrator replaces by the geometric normal.
-        normals = np.nan_to_num(normals[keep], nan=0.0, posinf=0.0, neginf=0.0)
+        normals = kept(normals)
+        if not np.isfinite(normals).all():
+            # A non-finite normal becomes 0, which the integrator replaces by the geometric normal.
+            normals = np.nan_to_num(normals, nan=0.0, posinf=0.0, neginf=0.0)
 
     lights, light_warnings = sanitize_lights(scene.lights)
     warnings += light_warnings
@@ -123,9 +133,9 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
         lights=lights,
         instances=instances,
         corner_normals=normals,
-        triangles=tri[keep],
-        triangle_material=mat[keep],
-        triangle_object=scene.triangle_object[keep],
+        triangles=kept(tri),
+        triangle_material=kept(mat),
+        triangle_object=kept(scene.triangle_object),
         material_albedo=albedo.astype(np.float32),
         material_emission=emission.astype(np.float32),
         world_radiance=world.astype(np.float32),
