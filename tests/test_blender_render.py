@@ -138,3 +138,30 @@ def test_cuda_asked_for_without_a_gpu_renders_on_the_cpu(bpy_addon, tmp_path, ca
     text = "".join(capfd.readouterr())
     assert "no CUDA device is available: rendering on the CPU" in text, text
     assert np.allclose(image[..., :3], 0.5)
+
+
+def test_sampling_settings_reach_the_renderer(bpy_addon, tmp_path):
+    """Render Properties › Sampling as a user sets it: with a loose noise threshold every pixel stops early and
+    the render says so; the pattern changes the samples, and each pattern is deterministic for its seed."""
+    bpy = bpy_addon
+    from addon.engine.final_render import last_render
+
+    scene = open_blend(bpy, CORNELL_BLEND, percentage=25, samples=256, seed=1)
+    settings = scene.warptrace
+    settings.use_adaptive_sampling = True
+    # At 32 samples a Cornell box pixel's relative standard error is about 0.1 (benchmarks/levers.py's
+    # relMSE x spp of 0.36 per sample): a threshold of 0.3 stops them all at the minimum, far from 256.
+    settings.noise_threshold = 0.3
+    render_to_exr(bpy, str(tmp_path / "adaptive.exr"))
+    assert last_render["stopped_by"] == "noise_threshold", last_render
+    assert last_render["mean_pixel_samples"] < 64, last_render
+
+    settings.use_adaptive_sampling = False
+    settings.samples = 8
+    images = {}
+    for pattern in ("SOBOL_BURLEY", "RANDOM", "SOBOL_BURLEY"):
+        settings.sampling_pattern = pattern
+        images.setdefault(pattern, []).append(render_to_exr(bpy, str(tmp_path / f"{pattern}.exr")))
+        assert last_render["mean_pixel_samples"] == 8
+    assert np.array_equal(images["SOBOL_BURLEY"][0], images["SOBOL_BURLEY"][1])
+    assert not np.array_equal(images["SOBOL_BURLEY"][0], images["RANDOM"][0])
