@@ -70,3 +70,18 @@ def test_device_list_setting():
         devices, warning = resolve_devices("MULTI_CUDA", "0,99")
         assert devices == ["cuda:0"] and "99" in warning
     assert resolve_devices("CPU")[0] == ["cpu"]
+
+
+def test_adaptive_sampling_across_devices_matches_one_device():
+    """With a noise threshold, devices stop the same pixels at the same sample counts as one device would
+    (checks at fixed counts, on the merged film), so the merged image equals the single-device one."""
+    scene, _ = plane_under_light("sphere", size=16)
+    with Renderer(scene, device="cpu", max_bounces=2, seed=9, threads=1) as one:
+        render_progressive(one, samples=200, noise_threshold=0.05)
+        single, counts = one.film.mean(), one.film.pixel_samples()
+    with MultiDeviceRenderer(scene, ["cpu", "cpu"], max_bounces=2, seed=9, threads_per_device=1) as many:
+        render_progressive(many, samples=200, noise_threshold=0.05)
+        assert np.array_equal(many.film.pixel_samples(), counts)
+        merged = many.film.mean()
+    assert counts.min() < counts.max(), "the threshold stopped no pixel early"
+    assert np.allclose(merged, single, rtol=1e-12, atol=1e-15)
