@@ -7,8 +7,8 @@ across the room counts as much as the one overhead. Resampled importance samplin
 are drawn by power, stratified over the distribution with one shared offset, each is weighted by a rough
 unshadowed irradiance factor G at the point (distance, cosine; no ray), and one is kept with probability
 G_j / sum G. Its estimate is multiplied by ``mean(G) / G_kept``, which replaces 1 / pmf's share of the
-target: for any G > 0 wherever a light can contribute, the estimate stays unbiased, and it is exact when G is
-proportional to the true contribution. (For stratified candidates the expectation over the choice leaves
+target: for any G > 0 wherever a light can contribute, the estimate stays unbiased, and the closer G is to the
+true contribution, the lower its variance. (For stratified candidates the expectation over the choice leaves
 (1/M) sum_j f(x_j) / p(x_j), a stratified estimate, hence unbiased.)
 
 MIS weights keep using the power pmf on both sides (NEE and BSDF hits), so they still sum to one.
