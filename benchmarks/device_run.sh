@@ -28,8 +28,9 @@ bench)
   for s in .gpu/bench/*.npz; do
     python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --json "$OUT/bench.jsonl"
   done
-  python3 benchmarks/scaling.py --device cuda:0 --max-triangles 10000000 --json "$OUT/scaling_cuda.json"
-  timeout 300 python3 benchmarks/gpu_vs_mitsuba.py .gpu/bench/*.npz --size 512 --spp 16 64 256 --ref-spp 8192 \
-    --json "$OUT/gpu_vs_mitsuba.json" 2>&1 | grep -v "^\[gpu_vs_mitsuba\] {" ; cp "$OUT/gpu_vs_mitsuba.json" /dev/null 2>&1
+  timeout 240 python3 benchmarks/gpu_vs_mitsuba.py .gpu/bench/{cornell,sun_room,many_lights}.npz --size 512 \
+    --spp 16 64 256 --ref-spp 4096 --json "$OUT/gpu_vs_mitsuba.json"
+  # 1024² so that the GPU is full: rays/s at 1e6 and 1e7 triangles.
+  python3 benchmarks/scaling.py --device cuda:0 --size 1024 --max-triangles 10000000 --json "$OUT/scaling_cuda.json"
   ;;
 esac

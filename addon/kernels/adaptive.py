@@ -49,31 +49,20 @@ def next_check(samples: int, first: int) -> int:
     return samples + max(8, samples // 4)
 
 
-def pixel_noise(film) -> np.ndarray:
-    """(H, W) relative standard error of each pixel estimate (inf where fewer than 2 samples)."""
-    mean = film.mean()
-    var = film.variance_of_mean()
-    return np.sqrt(np.mean(var / (mean * mean + FLOOR * FLOOR), axis=-1))
+def relative_variance_of_mean(mean: np.ndarray, var_of_mean: np.ndarray) -> np.ndarray:
+    """(H, W) each pixel estimate's variance relative to its squared brightness (floored), averaged over the
+    channels: the square of its relative standard error."""
+    return np.mean(var_of_mean / (mean * mean + FLOOR * FLOOR), axis=-1)
 
 
-def still_sampling(film, threshold: float, active: np.ndarray) -> np.ndarray:
-    """(H, W) pixels that keep sampling: not yet below ``threshold``, or next to one that is not, and active."""
-    noisy = pixel_noise(film) >= threshold
-    grown = noisy.copy()
-    grown[1:, :] |= noisy[:-1, :]
-    grown[:-1, :] |= noisy[1:, :]
+def dilate(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one pixel in each direction (diagonals included)."""
+    grown = mask.copy()
+    grown[1:, :] |= mask[:-1, :]
+    grown[:-1, :] |= mask[1:, :]
     grown[:, 1:] |= grown[:, :-1].copy()
     grown[:, :-1] |= grown[:, 1:].copy()
-    return grown & active
-
-
-def marginal_gain(film) -> np.ndarray:
-    """(H, W) how much one more sample in each pixel lowers the mean relative error: v_i / n_i², with v_i the
-    relative variance per sample (so var_of_mean_rel / n)."""
-    n = np.maximum(film.pixel_samples(), 1)
-    mean = film.mean()
-    rel_var_of_mean = np.mean(film.variance_of_mean() / (mean * mean + FLOOR * FLOOR), axis=-1)
-    return rel_var_of_mean / n
+    return grown
 
 
 class AdaptiveSampling:
@@ -93,13 +82,18 @@ class AdaptiveSampling:
         return max(1, self.check - samples)
 
     def update(self, film, samples: int) -> np.ndarray:
-        """The pixels to sample until the next check (empty: all converged)."""
+        """The pixels to sample until the next check (empty: all converged). A pixel keeps sampling while its
+        relative standard error is at or above the threshold or a neighbour's is, and never restarts once
+        below; with a budget, only those whose marginal gain v_i / n_i² = rel. variance of the mean / n_i is
+        in the upper part take the next samples."""
+        mean, var, n = film.estimates()
+        rel_var = relative_variance_of_mean(mean, var)
         if self.unconverged is None:
             self.unconverged = np.ones((film.height, film.width), bool)
-        self.unconverged = still_sampling(film, self.threshold, self.unconverged)
+        self.unconverged &= dilate(np.sqrt(rel_var) >= self.threshold)
         self.check = next_check(samples, self.check)
         active = self.unconverged
         if self.budgeted and active.any():
-            gain = marginal_gain(film)
+            gain = rel_var / np.maximum(n, 1)
             active = active & (gain >= np.quantile(gain[active], BUDGET_QUANTILE))
         return active

@@ -25,6 +25,14 @@ class FilmEstimates:
         """(H, W, 4) sums of RGB and alpha, (H, W, 3) sums of squares, (H, W, 1) sample counts (float64)."""
         raise NotImplementedError
 
+    def estimates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H, W, 3) pixel estimates, (H, W, 3) the variance of each (s² / n, inf below 2 samples) and (H, W)
+        samples per pixel, from one read of the film (what adaptive sampling needs at each check)."""
+        total, total_sq, n = self._sums()
+        mean = total[..., :3] / np.maximum(n, 1)
+        s2 = np.maximum(total_sq - total[..., :3] * mean, 0.0) / np.maximum(n - 1, 1)
+        return mean, np.where(n >= 2, s2 / np.maximum(n, 1), np.inf), n[..., 0].astype(np.int64)
+
     def pixel_samples(self) -> np.ndarray:
         """(H, W) samples taken in each pixel."""
         return self._sums()[2][..., 0].astype(np.int64)
@@ -42,10 +50,7 @@ class FilmEstimates:
 
     def variance_of_mean(self) -> np.ndarray:
         """(H, W, 3) float64 unbiased estimate of each pixel estimate's variance, s² / n (inf below 2 samples)."""
-        total, total_sq, n = self._sums()
-        mean = total[..., :3] / np.maximum(n, 1)
-        s2 = np.maximum(total_sq - total[..., :3] * mean, 0.0) / np.maximum(n - 1, 1)
-        return np.where(n >= 2, s2 / np.maximum(n, 1), np.inf)
+        return self.estimates()[1]
 
     def rgba(self) -> np.ndarray:
         """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the

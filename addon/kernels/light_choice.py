@@ -51,7 +51,7 @@ class LightSet:
     num_suns: int
     entry_geometry: wp.array(dtype=wp.vec4)
     entry_scale: wp.array(dtype=float)
-    """Per entry, for resampling (entry_geometry)."""
+    """Per entry, for resampling: (centre, floor²) and irradiance per unit power (upload.resampling_geometry)."""
 
 
 
@@ -61,34 +61,6 @@ class LightChoice:
     """Index into the distribution (``LightSet.cdf``)."""
     weight: float
     """Factor on the entry's estimate (which divides by its power pmf): 1 without resampling."""
-
-
-def entry_geometry(selection, scene, sun_area: float):
-    """Per entry of the light distribution, what ``irradiance_factor`` needs, precomputed on the host so
-    that a candidate costs two loads: (centre, floor²) and the irradiance per unit power (negative for a
-    sun, whose "centre" is then the direction towards it and the factor -1 / sun_area)."""
-    import numpy as np
-
-    from .scene import LIGHT_KINDS
-
-    tris = selection.triangles
-    v = scene.vertices[scene.triangles[tris]].astype(np.float64) if len(tris) else np.zeros((0, 3, 3))
-    from .validate import triangle_areas
-
-    areas = triangle_areas(scene.vertices, scene.triangles[tris]) if len(tris) else np.zeros(0)
-    tri_geo = np.c_[v.mean(axis=1), areas]
-    tri_scale = np.full(len(tris), 0.5 / np.pi)
-    L = scene.lights
-    if selection.split_analytic or len(L) == 0:
-        return tri_geo.astype(np.float32), tri_scale.astype(np.float32)
-    kind = L.kind
-    sun = kind == LIGHT_KINDS["SUN"]
-    area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
-    centre = np.where(sun[:, None], -L.direction, L.position).astype(np.float64)
-    floor2 = np.where(area, L.area, L.radius.astype(np.float64) ** 2)
-    scale = np.where(sun, -1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
-    geo = np.concatenate([tri_geo, np.c_[centre, floor2]])
-    return geo.astype(np.float32), np.concatenate([tri_scale, scale]).astype(np.float32)
 
 
 @wp.func

@@ -68,7 +68,7 @@ class Renderer:
         """(H, W) the pixels that take further samples (adaptive sampling clears converged ones)."""
         self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
-        self._zero_base = wp.zeros(self.region[2] * self.region[3], dtype=wp.int32, device=device)
+        self._zero_base = None  # made on the first chunk with explicit sample indices (multi-device)
         load_kernels(device, self.features)
 
     def set_active(self, mask: np.ndarray) -> None:
@@ -103,6 +103,8 @@ class Renderer:
         if first is None:
             base, first = self.film.counts, 0
         else:
+            if self._zero_base is None:
+                self._zero_base = wp.zeros(self.region[2] * self.region[3], dtype=wp.int32, device=self.device)
             base = self._zero_base
         if self.nothing_emits or self.num_active == 0:
             self._count_without_tracing(count)

@@ -12,7 +12,7 @@ from .device import init_warp
 from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import Materials
-from .light_choice import LightSet, entry_geometry
+from .light_choice import LightSet
 from .traversal import Geometry, InstanceSet
 from .lights import LUMINANCE, LightSelection, build_light_selection
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
@@ -51,7 +51,9 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     emissive = np.flatnonzero(np.any(emission_per_triangle > 0, axis=1))
     areas = np.zeros(len(tris), np.float32)
     areas[emissive] = triangle_areas(scene.vertices, tris[emissive])
-    selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene), splits_lights(scene))
+    sun_disc = sun_area(scene)
+    selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene, sun_disc),
+                                      splits_lights(scene))
     # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
     # gets one of zero area, which the watertight test never hits (its determinant is 0).
     verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)
@@ -100,7 +102,7 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
     ls.suns = arr(suns, wp.int32)
     ls.num_suns = len(suns)
-    geometry, scale = entry_geometry(selection, scene, sun_area(scene))
+    geometry, scale = resampling_geometry(selection, scene, areas, sun_disc)
     ls.entry_geometry = arr(geometry, wp.vec4)
     ls.entry_scale = arr(scale, wp.float32)
 
@@ -140,9 +142,10 @@ def sun_area(scene: Scene) -> float:
     return float(np.pi * scene_radius(scene) ** 2)
 
 
-def analytic_powers(scene: Scene) -> np.ndarray:
+def analytic_powers(scene: Scene, sun_area: float) -> np.ndarray:
     """Power of each light object, the weight next-event estimation picks it with (0 if it lights no diffuse
-    surface). Spot lights count the cone's share of the sphere; suns their irradiance over the scene."""
+    surface). Spot lights count the cone's share of the sphere; suns their irradiance over ``sun_area`` (see
+    the function of that name)."""
     L = scene.lights
     if len(L) == 0:
         return np.zeros(0)
@@ -157,12 +160,34 @@ def analytic_powers(scene: Scene) -> np.ndarray:
     power = np.where(kind == LIGHT_KINDS["SPOT"], power * cone, power)
     omc = L.one_minus_cos_half.astype(np.float64)
     irradiance = np.where(omc > 0, lum * np.pi * omc * (2 - omc), lum)
-    sun = kind == LIGHT_KINDS["SUN"]
-    if sun.any():
-        power = np.where(sun, irradiance * sun_area(scene), power)
+    power = np.where(kind == LIGHT_KINDS["SUN"], irradiance * sun_area, power)
     area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
     power = np.where(area, lum * np.pi * L.area.astype(np.float64), power)
     return np.where((L.flags & LIGHT_FLAGS["VISIBLE_DIFFUSE"]) != 0, power, 0.0)
+
+
+def resampling_geometry(selection: LightSelection, scene: Scene, areas: np.ndarray,
+                        sun_area: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per entry of the light distribution, what light_choice.irradiance_factor needs, so that a candidate
+    costs two loads: (centre, floor²) as (E, 4) float32, and the irradiance per unit power as (E,) float32, in
+    the units its power was counted in (lights.triangle_powers, analytic_powers). A sun's "centre" is the
+    direction towards it and its factor -1 / ``sun_area`` (negative marks it). ``areas`` per triangle."""
+    tris = selection.triangles
+    v = scene.vertices[scene.triangles[tris]].astype(np.float64) if len(tris) else np.zeros((0, 3, 3))
+    tri_geo = np.c_[v.mean(axis=1), areas[tris]]
+    tri_scale = np.full(len(tris), 0.5 / np.pi)  # power 2 π A L, irradiance about A L / d²
+    L = scene.lights
+    if selection.split_analytic or len(L) == 0:
+        return tri_geo.astype(np.float32), tri_scale.astype(np.float32)
+    kind = L.kind
+    sun = kind == LIGHT_KINDS["SUN"]
+    area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
+    centre = np.where(sun[:, None], -L.direction, L.position).astype(np.float64)
+    floor2 = np.where(area, L.area, L.radius.astype(np.float64) ** 2)
+    # Power π A L for area lights, 4 π I for point and spot lights.
+    scale = np.where(sun, -1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
+    geo = np.concatenate([tri_geo, np.c_[centre, floor2]])
+    return geo.astype(np.float32), np.concatenate([tri_scale, scale]).astype(np.float32)
 
 
 def analytic_structs(L: Lights, pmf: np.ndarray) -> list:

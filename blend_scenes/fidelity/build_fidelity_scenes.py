@@ -194,11 +194,17 @@ def smooth_normals():
     return scene
 
 
-def camera_orthographic():
-    """The Cornell box through an orthographic camera with shift."""
+def _cornell_box(width: int = SIZE, height: int = SIZE):
+    """The project's Cornell box (blend_scenes/cornell_box.blend), opened and resized."""
     bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
     scene = bpy.context.scene
-    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    return scene
+
+
+def camera_orthographic():
+    """The Cornell box through an orthographic camera with shift."""
+    scene = _cornell_box()
     cam = scene.camera.data
     cam.type = "ORTHO"
     cam.ortho_scale = 2.6
@@ -211,10 +217,8 @@ def camera_orthographic():
 def camera_framing():
     """The Cornell box, 2:1 pixel aspect, vertical sensor fit, vertical shift and a render region (not
     cropped: Blender fills the rest of the frame with nothing)."""
-    bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
-    scene = bpy.context.scene
+    scene = _cornell_box(SIZE, SIZE // 2)
     r = scene.render
-    r.resolution_x, r.resolution_y = SIZE, SIZE // 2
     r.pixel_aspect_x, r.pixel_aspect_y = 2.0, 1.0
     cam = scene.camera.data
     cam.sensor_fit = "VERTICAL"
@@ -246,9 +250,7 @@ def camera_depth_of_field():
 
 def film_wide_filter():
     """The Cornell box with a Blackman-Harris filter 3 pixels wide (Cycles' filter, wider than its default)."""
-    bpy.ops.wm.open_mainfile(filepath=os.path.join(os.path.dirname(HERE), "cornell_box.blend"))
-    scene = bpy.context.scene
-    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scene = _cornell_box()
     scene["warptrace"] = {"samples": 64, "max_bounces": 8, "pixel_filter_type": 0, "filter_width": 3.0}
     return scene
 
