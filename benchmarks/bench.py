@@ -3,13 +3,15 @@
     make bench                     (builds the scenes, installs Mitsuba and matplotlib, runs this)
     .venv/bin/python benchmarks/bench.py [--scenes cornell sun_room] [--budgets 0.5 1 2 4] [--ref-spp 2048]
 
-For each scene of blend_scenes/bench/ (at its 96 x 96 resolution):
+For each scene of blend_scenes/bench/ (at its 96 x 96 resolution, with a 1-pixel box filter, the one pixel
+filter all three renderers share; the stats record it):
 - a converged reference: Cycles at ``--ref-spp`` samples (cached in benchmarks/results/ref_<scene>.exr);
 - for each time budget, each renderer's image: warptrace and Cycles through bpy's render call with their
   time limits (CPU, Cycles' settings matched as in benchmarks/render_cycles_reference.py, and both with their
   default adaptive sampling, noise threshold 0.01), Mitsuba 3
   (``llvm_ad_rgb``, the same triangles and camera through benchmarks/mitsuba_scene.py) at the sample count
-  that fits the budget; the seconds are the wall clock of the whole render call;
+  that fits the budget; the seconds are the wall clock of the whole render call (for Mitsuba, ``mi.load_dict``,
+  which builds its BVH, and ``mi.render``); at each budget the three renderers run back to back;
 - relMSE = mean((x - r)² / (r² + 0.01)) over pixels and channels, and efficiency = 1 / (relMSE x seconds).
 Also: export and BVH seconds, first-pixel time in a fresh process with a cold and a warm kernel cache
 (benchmarks/first_pixel.py), samples and rays per second.
@@ -141,6 +143,7 @@ def scene_stats(name: str) -> dict:
     return {"export_s": export_s, "sanitize_bvh_upload_s": setup_s, "first_pass_1spp_s": first_pixel_s,
             "first_pixel_cold_s": first[0], "first_pixel_warm_s": first[1],
             "triangles_stored": triangles, "triangles_drawn": drawn, "lights": len(exported.lights),
+            "pixel_filter": f"{exported.film.filter_type} {exported.film.filter_width:g} px",
             "width": exported.width, "height": exported.height}
 
 
@@ -161,30 +164,40 @@ def first_pixel_times(exported) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def mitsuba_ladder(name: str, budgets: list[float], bounces: int) -> list[dict]:
-    from addon.kernels.scene import Scene
-    from benchmarks.mitsuba_scene import render_mitsuba
+class MitsubaLadder:
+    """Mitsuba 3 (llvm_ad_rgb) on one scene, rendered at one time budget after another: the sample count for a
+    budget comes from the seconds per sample measured so far (Mitsuba has no time limit of its own)."""
 
-    scene = open_scene(name)
-    exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
-    with tempfile.TemporaryDirectory() as tmp:
-        exported.save_npz(os.path.join(tmp, "s.npz"))
-        exported = Scene.load_npz(os.path.join(tmp, "s.npz"))
-    del scene
-    if len(exported.instances) > MITSUBA_MAX_INSTANCES:
-        # Measured here: llvm_ad_rgb spent over 10 minutes on the 2,500-instance scene without finishing.
-        raise NotImplementedError(f"{len(exported.instances)} instances: Mitsuba's llvm_ad_rgb did not finish "
-                                  "loading and rendering them in 10 minutes on this machine")
-    # One small render to warm up Mitsuba's JIT and measure seconds per sample.
-    _, t1 = render_mitsuba(exported, 4, bounces, warmup=True)
-    per_spp = max(t1 / 4, 1e-4)
-    out = []
-    for b in budgets:
-        spp = max(1, int(b / per_spp))
-        image, seconds = render_mitsuba(exported, spp, bounces, seed=len(out))
-        per_spp = 0.5 * (per_spp + seconds / spp)
-        out.append({"budget": b, "spp": spp, "seconds": seconds, "image": image[::-1]})  # top row first
-    return out
+    def __init__(self, name: str, bounces: int):
+        from addon.kernels.scene import Scene
+
+        open_scene(name)
+        exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
+        with tempfile.TemporaryDirectory() as tmp:
+            exported.save_npz(os.path.join(tmp, "s.npz"))
+            exported = Scene.load_npz(os.path.join(tmp, "s.npz"))
+        if len(exported.instances) > MITSUBA_MAX_INSTANCES:
+            # Measured here: llvm_ad_rgb spent over 10 minutes on the 2,500-instance scene without finishing.
+            raise NotImplementedError(f"{len(exported.instances)} instances: Mitsuba's llvm_ad_rgb did not finish "
+                                      "loading and rendering them in 10 minutes on this machine")
+        self.scene, self.bounces, self.renders = exported, bounces, 0
+        # One small render to warm up Mitsuba's JIT and measure seconds per sample.
+        _, t1, _ = self._render(4, warmup=True)
+        self.per_spp = max(t1 / 4, 1e-4)
+
+    def _render(self, spp: int, **options):
+        from benchmarks.mitsuba_scene import render_mitsuba
+
+        return render_mitsuba(self.scene, spp, self.bounces, seed=self.renders, **options)
+
+    def render(self, budget: float) -> dict:
+        spp = max(1, int(budget / self.per_spp))
+        image, seconds, load_seconds = self._render(spp)
+        self.renders += 1
+        self.per_spp = 0.5 * (self.per_spp + seconds / spp)
+        # Loading (the BVH build) counts, as it does in the other two renderers' render calls.
+        return {"budget": budget, "spp": spp, "seconds": seconds + load_seconds, "load_seconds": load_seconds,
+                "image": image[::-1]}  # top row first
 
 
 def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: bool) -> dict:
@@ -196,6 +209,14 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
             ref = reference(name, ref_spp, tmp)
             entry = {"stats": scene_stats(name), "runs": []}
             progress(f"{name}: {entry['stats']}")
+            mitsuba = None
+            if with_mitsuba:
+                try:
+                    mitsuba = MitsubaLadder(name, open_scene(name).warptrace.max_bounces)
+                except NotImplementedError as e:
+                    entry["mitsuba_skipped"] = str(e)
+                    progress(f"{name}: mitsuba skipped: {e}")
+            # All renderers at one budget, back to back, so that a slow spell of the machine hits them alike.
             for b in budgets:
                 for adaptive in (True, False):
                     variant = "adaptive" if adaptive else "plain"
@@ -211,17 +232,13 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
                     progress(f"{name}: budget {b} s, {variant}: warptrace relMSE {entry['runs'][-2]['rel_mse']:.3g} "
                              f"in {entry['runs'][-2]['seconds']:.2f} s, cycles {entry['runs'][-1]['rel_mse']:.3g} in "
                              f"{entry['runs'][-1]['seconds']:.2f} s")
-            if with_mitsuba:
-                try:
-                    bounces = open_scene(name).warptrace.max_bounces
-                    for m in mitsuba_ladder(name, budgets, bounces):
-                        entry["runs"].append({"renderer": "mitsuba", "variant": "plain", "budget": m["budget"], "seconds": m["seconds"],
-                                              "spp": m["spp"], "rel_mse": rel_mse(m["image"], ref)})
-                        progress(f"{name}: mitsuba {m['spp']} spp relMSE {entry['runs'][-1]['rel_mse']:.3g} in "
-                                 f"{m['seconds']:.2f} s")
-                except NotImplementedError as e:
-                    entry["mitsuba_skipped"] = str(e)
-                    progress(f"{name}: mitsuba skipped: {e}")
+                if mitsuba is not None:
+                    m = mitsuba.render(b)
+                    entry["runs"].append({"renderer": "mitsuba", "variant": "plain", "budget": b,
+                                          "seconds": m["seconds"], "load_seconds": m["load_seconds"], "spp": m["spp"],
+                                          "rel_mse": rel_mse(m["image"], ref)})
+                    progress(f"{name}: budget {b} s: mitsuba {m['spp']} spp relMSE {entry['runs'][-1]['rel_mse']:.3g} "
+                             f"in {m['seconds']:.2f} s")
             for run_ in entry["runs"]:
                 run_["efficiency"] = 1.0 / (run_["rel_mse"] * run_["seconds"])
             results["scenes"][name] = entry
@@ -245,8 +262,9 @@ def best_efficiency(entry: dict) -> dict:
 def summary(results: dict) -> str:
     """Markdown: per scene, each renderer's median efficiency over the ladder and warptrace's ratio to the
     better of the others; then warptrace's costs per scene."""
+    filters = sorted({e["stats"].get("pixel_filter", "?") for e in results["scenes"].values()})
     lines = ["Median efficiency 1 / (relMSE x seconds) over the time ladder; warptrace and Cycles each with the "
-             "better of adaptive sampling on (threshold 0.01) and off.", "",
+             f"better of adaptive sampling on (threshold 0.01) and off; pixel filter {', '.join(filters)}.", "",
              "| scene | warptrace | Cycles | Mitsuba 3 | warptrace / Cycles | warptrace / Mitsuba |",
              "| --- | --- | --- | --- | --- | --- |"]
 

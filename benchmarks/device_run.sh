@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# What the device tool runs on the GPU machine, in two calls (each under the 10-minute limit), after the wheels
-# are installed into /tmp/site (benchmarks/device_wheels.sh prints the calls that carry and install them):
-#   benchmarks/device_run.sh tests   the kernel tests on cuda:0 (the CPU ones run here)
-#   benchmarks/device_run.sh bench   speed: the Cornell box against the first kernel (.gpu/old, same machine,
-#                                    same run), the bench scenes, growth with triangle count to 1e7, and
-#                                    speed against error against Mitsuba 3 cuda_ad_rgb
-# Needs .gpu/ (ignored): cornell_box.npz and cornell_box_old.npz, bench/*.npz (benchmarks/render_blend.py ...
-# --npz), wheels/ (pytest, if the machine lacks it) and optionally old/ (an older checkout's addon/ and
+# What the device tool runs on the GPU machine, in three calls (each under the 10-minute limit), after the
+# wheels are installed into /tmp/site (benchmarks/device_wheels.sh prints the calls that carry and install them):
+#   benchmarks/device_run.sh tests     the kernel tests on cuda:0 (the CPU ones run here)
+#   benchmarks/device_run.sh bench     speed: the Cornell box against older kernels (.gpu/old_*, same machine, same
+#                                      run) and per sampling pattern, the bench scenes per BVH leaf size
+#   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
+#                                      against Mitsuba 3 cuda_ad_rgb
+# Needs .gpu/ (ignored): cornell_box.npz, bench/*.npz (benchmarks/render_blend.py ...
+# --npz), wheels/ (pytest, if the machine lacks it) and optionally old_*/ (older checkouts' addon/ and
 # benchmarks/). Results go to $OUT.
 set -uo pipefail
 export PYTHONPATH=/tmp/site PYTHONUNBUFFERED=1
@@ -20,17 +21,23 @@ tests)
     | grep -E "MEASURED.*cuda|passed|failed|Error" | tail -n 60
   ;;
 bench)
-  if [ -d .gpu/old ]; then
-    (cd .gpu/old && python3 benchmarks/render_npz.py ../cornell_box_old.npz --device cuda:0 --samples 1024 --size 1024 | sed 's/^/OLD /')
-  fi
-  python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples 1024 --size 1024 \
-    --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
-  for s in .gpu/bench/*.npz; do
-    python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --json "$OUT/bench.jsonl"
+  # Older checkouts (git archive COMMIT addon benchmarks into .gpu/old_COMMIT) on the same scene and card.
+  for d in .gpu/old*/; do
+    [ -d "$d" ] && (cd "$d" && python3 benchmarks/render_npz.py ../cornell_box.npz --device cuda:0 --samples 1024 \
+      --size 1024 | sed "s/^/OLD $(basename "$d") /")
   done
-  timeout 240 python3 benchmarks/gpu_vs_mitsuba.py .gpu/bench/{cornell,sun_room,many_lights}.npz --size 512 \
-    --spp 16 64 256 --ref-spp 4096 --json "$OUT/gpu_vs_mitsuba.json"
+  python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples 1024 --size 1024 \
+    --pattern SOBOL_BURLEY RANDOM --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
+  # Each bench scene at 1024², with BVH leaves of 1, 2 and 4 triangles (upload.mesh_leaf_size).
+  for s in .gpu/bench/*.npz; do
+    python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --leaf-size 1 2 4 \
+      --json "$OUT/bench.jsonl"
+  done
+  ;;
+compare)
   # 1024² so that the GPU is full: rays/s at 1e6 and 1e7 triangles.
   python3 benchmarks/scaling.py --device cuda:0 --size 1024 --max-triangles 10000000 --json "$OUT/scaling_cuda.json"
+  timeout 300 python3 benchmarks/gpu_vs_mitsuba.py .gpu/bench/{cornell,sun_room,many_lights}.npz --size 512 \
+    --spp 16 64 256 --ref-spp 4096 --json "$OUT/gpu_vs_mitsuba.json"
   ;;
 esac

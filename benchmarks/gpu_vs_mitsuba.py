@@ -107,7 +107,7 @@ def main(argv=None) -> None:
             if have_mitsuba:
                 try:
                     t0 = time.perf_counter()
-                    img, secs = render_mitsuba(scene, spp, args.bounces, "cuda_ad_rgb", seed=spp, warmup=True)
+                    img, secs, _ = render_mitsuba(scene, spp, args.bounces, "cuda_ad_rgb", seed=spp, warmup=True)
                     total = time.perf_counter() - t0
                     e = rel_mse(img, ref)
                     rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "spp": spp, "seconds": secs,

@@ -12,7 +12,8 @@ the kernel is loaded) and efficiency 1 / (relMSE x seconds). The levers:
   by power;
 - ``ris``: light choice resampled among light_choice.RIS_CANDIDATES candidates against power alone;
 - ``adaptive``: a 2-second time limit with adaptive sampling (the budget spent by marginal error) against
-  the same limit without.
+  the same limit without;
+- ``leaf``: BVH leaves of upload.mesh_leaf_size (2 triangles for small meshes on the CPU) against Warp's 4.
 Also the raw rate of Warp's ``mesh_query_ray`` on this CPU for random rays in each scene (one thread), the
 bound the integrator works within.
 """
@@ -34,6 +35,7 @@ sys.path.insert(0, ROOT)
 import warp as wp  # noqa: E402
 
 import addon.kernels.features as features  # noqa: E402
+import addon.kernels.upload as upload  # noqa: E402
 from addon.kernels import Renderer, render_progressive  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
 from benchmarks.exr import read_rgb  # noqa: E402
@@ -58,15 +60,18 @@ def export(name: str):
 @contextmanager
 def lever(name: str, on: bool):
     """Switch one lever for the renders inside (features are chosen per scene; these turn a choice off)."""
-    saved = (features.SPLIT_MAX_LIGHTS, features.resamples_lights)
+    saved = (features.SPLIT_MAX_LIGHTS, features.resamples_lights, dict(upload.SMALL_MESH_LEAF_SIZE))
     try:
+        if name == "leaf" and not on:
+            upload.SMALL_MESH_LEAF_SIZE.update(cpu=None, cuda=None)
         if name == "split" and not on:
             features.SPLIT_MAX_LIGHTS = 0
         if name == "ris" and not on:
             features.resamples_lights = lambda scene: False
         yield
     finally:
-        features.SPLIT_MAX_LIGHTS, features.resamples_lights = saved
+        features.SPLIT_MAX_LIGHTS, features.resamples_lights, leaves = saved
+        upload.SMALL_MESH_LEAF_SIZE.update(leaves)
 
 
 def measure(scene, bounces: int, ref: np.ndarray, spp: int, pattern: str, budget: float | None,
@@ -137,7 +142,7 @@ def main(argv=None) -> None:
             rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
         base = features.features_of(scene)
         for name_, applies in (("sobol", True), ("split", base.split_lights), ("ris", base.resample_lights),
-                               ("adaptive", True)):
+                               ("adaptive", True), ("leaf", True)):
             if not applies:
                 continue
             out = {}

@@ -523,19 +523,23 @@ def _evaluated(image):
 
 
 def render_mitsuba(scene: Scene, spp: int, max_bounces: int, variant: str = "llvm_ad_rgb", seed: int = 0, *,
-                   warmup: bool = False, **options) -> tuple[np.ndarray, float]:
-    """Render ``scene`` with Mitsuba: the (H, W, 3) float64 image, row 0 at the bottom as warptrace's film, and
-    the seconds of the render call (``mi.render`` until its image is evaluated; loading and conversion not
-    counted). The first render of a scene in a process includes Dr.Jit's kernel compilation (cached on disk
-    across runs); ``warmup`` renders once untimed (other seed) first, so that the time is the steady state.
-    ``options`` go to :func:`to_mitsuba_dict` (emission_side, soft_falloff)."""
-    mi_scene = mi.load_dict(to_mitsuba_dict(scene, spp, max_bounces, variant, seed=seed, **options))
+                   warmup: bool = False, **options) -> tuple[np.ndarray, float, float]:
+    """Render ``scene`` with Mitsuba: the (H, W, 3) float64 image, row 0 at the bottom as warptrace's film, the
+    seconds of the render call (``mi.render`` until its image is evaluated) and those of ``mi.load_dict``, which
+    builds the BVH (as warptrace's and Cycles' render calls do); the conversion to a dict is not timed. The
+    first render of a scene in a process includes Dr.Jit's kernel compilation (cached on disk across runs);
+    ``warmup`` renders once untimed (other seed) first, so that the time is the steady state. ``options`` go
+    to :func:`to_mitsuba_dict` (emission_side, soft_falloff)."""
+    description = to_mitsuba_dict(scene, spp, max_bounces, variant, seed=seed, **options)
+    t0 = time.perf_counter()
+    mi_scene = mi.load_dict(description)
+    load_seconds = time.perf_counter() - t0
     if warmup:
         _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed) + 1))
     t0 = time.perf_counter()
     image = _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed)))
     seconds = time.perf_counter() - t0
-    return np.array(image, dtype=np.float64)[::-1, :, :3].copy(), seconds
+    return np.array(image, dtype=np.float64)[::-1, :, :3].copy(), seconds, load_seconds
 
 
 def main(argv=None) -> None:
@@ -557,7 +561,7 @@ def main(argv=None) -> None:
         scene.width, scene.height = args.size, max(1, round(args.size * scene.height / scene.width))
     if args.box:
         scene.film.filter_type, scene.film.filter_width = "BOX", 1.0
-    image, seconds = render_mitsuba(scene, args.spp, args.bounces, args.variant, args.seed, warmup=args.warmup,
+    image, seconds, _ = render_mitsuba(scene, args.spp, args.bounces, args.variant, args.seed, warmup=args.warmup,
                                     soft_falloff=args.soft_falloff, emission_side=args.emission_side)
     h, w = image.shape[:2]
     print(f"{os.path.basename(args.npz)} with Mitsuba {mi.__version__} {args.variant}: {w}x{h}, {args.spp} spp, "

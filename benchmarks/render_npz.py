@@ -23,6 +23,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene, describe_device, render_progressive  # noqa: E402
+from addon.kernels import upload  # noqa: E402
 from addon.kernels.device import cuda_devices, init_warp  # noqa: E402
 
 
@@ -33,9 +34,10 @@ def resized(scene: Scene, size: int | None) -> Scene:
     return dataclasses.replace(scene, width=size, height=max(1, round(size * scene.height / scene.width)))
 
 
-def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0) -> dict:
+def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0,
+          pattern: str = "SOBOL_BURLEY") -> dict:
     t0 = time.perf_counter()
-    renderer = Renderer(scene, device=device, max_bounces=bounces, seed=seed)
+    renderer = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern)
     t_setup = time.perf_counter() - t0
     with renderer:
         t0 = time.perf_counter()
@@ -50,7 +52,8 @@ def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0) 
         rays = renderer.film.num_rays() - rays0
     pixels = scene.width * scene.height
     return {
-        "device": device, "device_name": describe_device(device), "width": scene.width, "height": scene.height,
+        "device": device, "device_name": describe_device(device), "pattern": pattern,
+        "width": scene.width, "height": scene.height,
         "triangles": int(scene.num_triangles), "bounces": bounces, "samples": done,
         "setup_s": round(t_setup, 4), "first_pass_s": round(t_first, 4), "render_s": round(seconds, 4),
         "msamples_per_s": round(pixels * done / seconds / 1e6, 3), "grays_per_s": round(rays / seconds / 1e9, 4),
@@ -67,12 +70,23 @@ def main(argv=None) -> None:
     ap.add_argument("--size", type=int, help="image width (default: the scene's)")
     ap.add_argument("--bounces", type=int, default=8)
     ap.add_argument("--json", help="append the results to this JSON-lines file")
+    ap.add_argument("--pattern", nargs="*", default=["SOBOL_BURLEY"], choices=["SOBOL_BURLEY", "RANDOM"],
+                    help="sampling patterns to compare")
+    ap.add_argument("--leaf-size", type=int, nargs="*",
+                    help="BVH leaf sizes to compare, for meshes of every size (default: upload.mesh_leaf_size)")
     args = ap.parse_args(argv)
     init_warp()
     scene = resized(Scene.load_npz(args.npz), args.size)
-    for device in args.device or ["cpu"] + cuda_devices():
-        r = bench(scene, device, args.samples, args.bounces)
-        print(f"{os.path.basename(args.npz)} on {r['device_name']}: {r['width']}x{r['height']}, "
+    runs = [(d, leaf, p) for d in args.device or ["cpu"] + cuda_devices() for leaf in args.leaf_size or [None]
+            for p in args.pattern]
+    for device, leaf, pattern in runs:
+        if leaf is not None:
+            upload.SMALL_MESH_LEAF_SIZE["cuda" if device.startswith("cuda") else "cpu"] = leaf
+            upload.SMALL_MESH_TRIANGLES = 1 << 62
+        r = bench(scene, device, args.samples, args.bounces, pattern=pattern)
+        r["leaf_size"] = upload.mesh_leaf_size(device, scene.num_triangles) or 4
+        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {pattern}): "
+              f"{r['width']}x{r['height']}, "
               f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "
               f"first pass {r['first_pass_s']:.3f} s, render {r['render_s']:.3f} s = {r['msamples_per_s']:.2f} "
               f"M samples/s, {r['grays_per_s']:.3f} G rays/s ({r['rays_per_sample']:.2f} rays/sample); mean {np.round(r['image_mean'], 4).tolist()}", flush=True)

@@ -49,8 +49,8 @@ def build(path: str, width: int = 256, height: int = 256, samples: int = 128) ->
     builders.mesh_object("TallBlock", v, f, blocks, location=(-0.35, 1.3, 0.0), rotation_z=17.0)
 
     builders.camera(location=(0.0, -2.9, 1.0), rotation_deg=(90.0, 0.0, 0.0), lens=50.0, sensor=36.0)
-    # Stored as plain ID properties, so the add-on need not be installed to build the file; the
-    # PointerProperty scene.warptrace reads them when the add-on registers.
+    # Stored as plain ID properties, so the add-on need not be installed in Blender 3.4 to build the file:
+    # 5.x converts them on load. (5.x builders use builders.warptrace_settings, which says why.)
     scene["warptrace"] = {"samples": samples, "max_bounces": 8}
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(path), compress=True)
 

@@ -27,6 +27,28 @@ def empty_scene(width: int, height: int):
     return scene
 
 
+def warptrace_settings(scene, **values) -> None:
+    """Set warptrace's render settings (``scene.warptrace``) through the registered property group,
+    registering the add-on from this repository first where it is not.
+
+    ``scene["warptrace"] = {...}`` is not enough: since Blender 5.0 the properties an add-on registers are
+    stored apart from custom properties, so such a dict is saved but never read (the bench and fidelity files
+    built that way rendered with the default filter and bounces). Files that Blender 3.4 wrote with the dict
+    are still read by 5.x, which converts them on load.
+    """
+    if not hasattr(bpy.types.Scene, "warptrace"):
+        import sys
+
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        if root not in sys.path:
+            sys.path.insert(0, root)
+        import addon
+
+        addon.register()
+    for key, value in values.items():
+        setattr(scene.warptrace, key, value)
+
+
 def _use_nodes(idblock):
     if bpy.app.version < (5, 0, 0):
         idblock.use_nodes = True

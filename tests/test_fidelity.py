@@ -27,6 +27,17 @@ def reference(name: str) -> np.ndarray:
     return np.stack([ch[c] for c in "RGBA"], axis=-1)
 
 
+def test_scene_files_hold_their_settings(bpy_addon):
+    """The builders' render settings reach scene.warptrace in the saved files (a custom-property dict does not
+    under Blender 5.x: blend_scenes/builders.warptrace_settings)."""
+    bpy = bpy_addon
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "fidelity", "film_wide_filter.blend"))
+    settings = bpy.context.scene.warptrace
+    assert (settings.pixel_filter_type, settings.filter_width, settings.max_bounces) == ("BLACKMAN_HARRIS", 3.0, 8)
+    bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "fidelity", "lights_area.blend"))
+    assert bpy.context.scene.warptrace.max_bounces == 6
+
+
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_matches_cycles(bpy_addon, tmp_path, name):
     bpy = bpy_addon

@@ -42,6 +42,25 @@ class DeviceScene:
     camera: CameraParams
 
 
+SMALL_MESH_LEAF_SIZE = {"cpu": 2, "cuda": None}
+"""Most triangles per BVH leaf of a mesh of at most ``SMALL_MESH_TRIANGLES``, per kind of device (None: Warp's
+default, 4). Measured (benchmarks/levers.py, lever ``leaf``): on the CPU, leaves of 2 trace the Cornell box
+about 20% faster than leaves of 4 and a 1.6M-triangle mesh no faster, while its SAH build takes 0.1-0.4 s
+longer; so larger meshes keep Warp's default."""
+SMALL_MESH_TRIANGLES = 100_000
+
+
+def mesh_leaf_size(device: str, num_triangles: int) -> int | None:
+    if num_triangles > SMALL_MESH_TRIANGLES:
+        return None
+    return SMALL_MESH_LEAF_SIZE["cuda" if str(device).startswith("cuda") else "cpu"]
+
+
+def triangle_mesh(points: wp.array, indices: wp.array, device: str) -> wp.Mesh:
+    """A Warp mesh with its BVH (Warp's default builder for the device: SAH on the CPU, LBVH on CUDA)."""
+    return wp.Mesh(points=points, indices=indices, bvh_leaf_size=mesh_leaf_size(device, indices.shape[0] // 3))
+
+
 def upload_scene(scene: Scene, device: str) -> DeviceScene:
     """Copy a sanitized scene to ``device`` and build its BVH (Warp's default builder for the device)."""
     init_warp()
@@ -65,7 +84,7 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
 
     points = wp.array(verts, dtype=wp.vec3, device=device)
     indices = wp.array(flat, dtype=wp.int32, device=device)
-    mesh = wp.Mesh(points=points, indices=indices)
+    mesh = triangle_mesh(points, indices, device)
 
     geo = Geometry()
     geo.mesh = mesh.id
@@ -243,8 +262,8 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
         if not len(t):  # every triangle was dropped: a zero-area stand-in that nothing hits
             v, t = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32)
-        mesh = wp.Mesh(points=wp.array(np.ascontiguousarray(v), dtype=wp.vec3, device=device),
-                       indices=wp.array(np.ascontiguousarray(t).reshape(-1), dtype=wp.int32, device=device))
+        mesh = triangle_mesh(wp.array(np.ascontiguousarray(v), dtype=wp.vec3, device=device),
+                             wp.array(np.ascontiguousarray(t).reshape(-1), dtype=wp.int32, device=device), device)
         keep.append(mesh)
         mesh_ids.append(mesh.id)
         lowers.append(v.min(axis=0))

@@ -38,7 +38,7 @@ def _finish(scene, bounces: int = 8) -> None:
     scene.render.resolution_x = scene.render.resolution_y = SIZE
     scene.render.resolution_percentage = 100
     # A 1-pixel box filter: the one filter all three renderers have (Mitsuba has no Blackman-Harris).
-    scene["warptrace"] = {"samples": 64, "max_bounces": bounces, "pixel_filter_type": 1, "filter_width": 1.0}
+    builders.warptrace_settings(scene, samples=64, max_bounces=bounces, pixel_filter_type="BOX", filter_width=1.0)
 
 
 def cornell():

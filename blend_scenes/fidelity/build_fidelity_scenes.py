@@ -24,7 +24,7 @@ SIZE = 64
 
 
 def _settings(scene, samples: int = 64, bounces: int = 6) -> None:
-    scene["warptrace"] = {"samples": samples, "max_bounces": bounces}
+    builders.warptrace_settings(scene, samples=samples, max_bounces=bounces)
 
 
 def _room(scene, light_strength: float = 12.0, world: float = 0.05):
@@ -251,7 +251,7 @@ def camera_depth_of_field():
 def film_wide_filter():
     """The Cornell box with a Blackman-Harris filter 3 pixels wide (Cycles' filter, wider than its default)."""
     scene = _cornell_box()
-    scene["warptrace"] = {"samples": 64, "max_bounces": 8, "pixel_filter_type": 0, "filter_width": 3.0}
+    builders.warptrace_settings(scene, samples=64, max_bounces=8, pixel_filter_type="BLACKMAN_HARRIS", filter_width=3.0)
     return scene
 
 
