@@ -32,6 +32,30 @@ def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return 0.5 * cross_length(p1 - p0, p2 - p0)
 
 
+def usable_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Whether each triangle (of finite ``vertices``) has a normal the kernels can use: a nonzero area in
+    float64, which repeated or collinear vertices lack even where float32 rounding gives them one, that float32
+    can hold; and a nonzero, finite float32 cross product, since the kernels compute normals in float32.
+
+    The float64 area is computed only where float32 alone cannot decide. Each float32 edge component is off by
+    at most 2^-24 of itself, so the float32 cross product is off by at most about 3 * 2^-23 |e1| |e2|; where it
+    exceeds 1e-5 |e1| |e2|, the exact area is positive as well (most triangles, and the float64 pass over a
+    million of them took longer than the rest of the checks together).
+    """
+    v = np.asarray(vertices, np.float32)
+    p0 = v[triangles[:, 0]]
+    e1, e2 = v[triangles[:, 1]] - p0, v[triangles[:, 2]] - p0
+    with np.errstate(invalid="ignore", over="ignore"):
+        cross32 = cross_length(e1, e2)
+        ok = np.isfinite(cross32) & (np.float32(0.5) * cross32 > 0)
+        scale = np.sqrt(np.einsum("ij,ij->i", e1, e1) * np.einsum("ij,ij->i", e2, e2))
+        unsure = np.flatnonzero(ok & ~(cross32 > np.float32(1e-5) * scale))
+        if len(unsure):
+            area = triangle_areas(v, triangles[unsure])
+            ok[unsure] = (area > 0.0) & (area.astype(np.float32) > 0)
+    return ok
+
+
 def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
     picked = [names[i] if i < len(names) else f"{kind} #{i}" for i in np.unique(indices)[:5]]
     more = len(np.unique(indices)) - len(picked)
@@ -64,16 +88,10 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
                 f"{np.count_nonzero(bad)} triangles with NaN or infinite vertices were dropped "
                 f"(objects: {_names(scene.object_names, scene.triangle_object[bad], 'object')})")
         keep &= finite_tri
-        with np.errstate(invalid="ignore", over="ignore"):
-            v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
-            area = triangle_areas(v_safe, safe_tri)
-            # The kernels compute normals in float32: a triangle whose float32 cross product vanishes or
-            # overflows has no usable normal there, even if float64 finds an area.
-            p0, p1, p2 = v_safe[safe_tri[:, 0]], v_safe[safe_tri[:, 1]], v_safe[safe_tri[:, 2]]
-            cross32 = cross_length(p1 - p0, p2 - p0)
+        v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
         # Repeated vertices, collinear ones, or too small for float32: no normal, so dropped rather than
         # shaded with garbage.
-        degenerate = keep & ~((area > 0.0) & (area.astype(np.float32) > 0) & (cross32 > 0) & np.isfinite(cross32))
+        degenerate = keep & ~usable_triangles(v_safe, safe_tri)
         if degenerate.any():
             warnings.append(
                 f"{np.count_nonzero(degenerate)} degenerate (zero-area) triangles were dropped "
@@ -177,9 +195,7 @@ def sanitize_instances(inst: Instances, object_names: list[str], num_materials: 
     global_tri = inst.triangles + inst.mesh_vertex_start[:-1][mesh_of_tri, None]
     finite_vertex = np.all(np.isfinite(inst.vertices), axis=1)
     keep_tri &= np.all(finite_vertex[global_tri], axis=1)
-    with np.errstate(invalid="ignore", over="ignore"):
-        area = triangle_areas(np.where(finite_vertex[:, None], inst.vertices, 0), global_tri)
-    keep_tri &= area > 0
+    keep_tri &= usable_triangles(np.where(finite_vertex[:, None], inst.vertices, 0), global_tri)
     if not keep_tri.all():
         warnings.append(f"{np.count_nonzero(~keep_tri)} degenerate or non-finite triangles of instanced meshes "
                         "were dropped")
