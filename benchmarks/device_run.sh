@@ -6,7 +6,7 @@
 #                                      run) and per sampling pattern, the bench scenes per BVH leaf size
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
-# Needs .gpu/ (ignored): cornell_box.npz, bench/*.npz (benchmarks/render_blend.py ...
+# Needs .gpu/ (ignored): cornell_box.npz, bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
 # --npz), wheels/ (pytest, if the machine lacks it) and optionally old_*/ (older checkouts' addon/ and
 # benchmarks/). Results go to $OUT.
 set -uo pipefail
@@ -35,6 +35,11 @@ bench)
   done
   ;;
 compare)
+  # Scenes too large to travel with the others (.gpu-big/*.npz), per BVH leaf size as in bench.
+  for s in .gpu-big/*.npz; do
+    [ -f "$s" ] && python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --leaf-size 1 2 4 \
+      --json "$OUT/bench_big.jsonl"
+  done
   # 1024² so that the GPU is full: rays/s at 1e6 and 1e7 triangles.
   python3 benchmarks/scaling.py --device cuda:0 --size 1024 --max-triangles 10000000 --json "$OUT/scaling_cuda.json"
   timeout 300 python3 benchmarks/gpu_vs_mitsuba.py .gpu/bench/{cornell,sun_room,many_lights}.npz --size 512 \
