@@ -4,6 +4,7 @@
 #   benchmarks/device_run.sh tests     the kernel tests on cuda:0 (the CPU ones run here)
 #   benchmarks/device_run.sh bench     speed: the Cornell box against older kernels (.gpu/old_*, same machine, same
 #                                      run) and per sampling pattern, the bench scenes per BVH leaf size
+#   benchmarks/device_run.sh quick     the Cornell box against two older kernels, and rays/s at 1e6 and 1e7 triangles
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
 # Needs .gpu/ (ignored): cornell_box.npz, bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
@@ -33,6 +34,18 @@ bench)
     python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --leaf-size 1 2 4 \
       --json "$OUT/bench.jsonl"
   done
+  ;;
+quick)
+  # The few runs that matter most when device time is short: the first kernel and the offsets commit against
+  # the current kernel (both patterns) on the Cornell box, and rays/s at 1e6 and 1e7 triangles at 1024².
+  for d in .gpu/old_90d0e59/ .gpu/old_9ca8441/; do
+    [ -d "$d" ] && (cd "$d" && python3 benchmarks/render_npz.py ../cornell_box.npz --device cuda:0 --samples 1024 \
+      --size 1024 | sed "s/^/OLD $(basename "$d") /")
+  done
+  python3 benchmarks/render_npz.py .gpu/cornell_box.npz --device cuda:0 --samples 1024 --size 1024 \
+    --pattern SOBOL_BURLEY RANDOM --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
+  python3 benchmarks/scaling.py --device cuda:0 --size 1024 --min-triangles 1000000 --max-triangles 10000000 \
+    --json "$OUT/scaling_cuda.json"
   ;;
 compare)
   # Scenes too large to travel with the others (.gpu-big/*.npz), per BVH leaf size as in bench.
