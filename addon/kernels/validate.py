@@ -88,7 +88,8 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
                 f"{np.count_nonzero(bad)} triangles with NaN or infinite vertices were dropped "
                 f"(objects: {_names(scene.object_names, scene.triangle_object[bad], 'object')})")
         keep &= finite_tri
-        v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
+        with np.errstate(over="ignore"):  # a float64 vertex beyond float32's range becomes inf: dropped below
+            v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
         # Repeated vertices, collinear ones, or too small for float32: no normal, so dropped rather than
         # shaded with garbage.
         degenerate = keep & ~usable_triangles(v_safe, safe_tri)
