@@ -168,10 +168,10 @@ class MitsubaLadder:
     """Mitsuba 3 (llvm_ad_rgb) on one scene, rendered at one time budget after another: the sample count for a
     budget comes from the seconds per sample measured so far (Mitsuba has no time limit of its own)."""
 
-    def __init__(self, name: str, bounces: int):
+    def __init__(self, name: str):
         from addon.kernels.scene import Scene
 
-        open_scene(name)
+        bounces = open_scene(name).warptrace.max_bounces
         exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
         with tempfile.TemporaryDirectory() as tmp:
             exported.save_npz(os.path.join(tmp, "s.npz"))
@@ -212,7 +212,7 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
             mitsuba = None
             if with_mitsuba:
                 try:
-                    mitsuba = MitsubaLadder(name, open_scene(name).warptrace.max_bounces)
+                    mitsuba = MitsubaLadder(name)
                 except NotImplementedError as e:
                     entry["mitsuba_skipped"] = str(e)
                     progress(f"{name}: mitsuba skipped: {e}")

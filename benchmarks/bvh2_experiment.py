@@ -3,13 +3,11 @@
     .venv/bin/python benchmarks/bvh2_experiment.py cornell.npz sun_room.npz many_lights.npz
 
 (scenes exported with ``benchmarks/render_blend.py blend_scenes/bench/NAME.blend out --npz NAME.npz``).
-For each scene: random rays from the middle of its bounds, one CPU thread, closest hit only
-our BVH2 (child
+For each scene: random rays from the middle of its bounds, one CPU thread, closest hit only; our BVH2 (child
 boxes in the parent, near child first, Woop, Benthin and Wald's watertight test with its per-ray constants
 computed once, and a division only for a closer hit) against Warp's SAH tree with leaves of 2 and of 4.
-Both must find the same hits and the same sum of distances. Measured: +8 to +47 % rays/s, too little to
-carry a second builder and traversal
-the renderer keeps Warp's (with leaves of 2 for small meshes).
+Both must find the same hits and the same sum of distances. Measured: +9 to +40 % rays/s, too little to
+carry a second builder and traversal; the renderer keeps Warp's (with leaves of 2 for small meshes).
 """
 
 import os
@@ -38,17 +36,16 @@ def build(v, t):
     lo_t = tri.min(1)
     hi_t = tri.max(1)
     cen = 0.5 * (lo_t + hi_t)
-    order = np.arange(len(t))
     lo0, hi0, lo1, hi1, child = [], [], [], [], []  # per internal node
 
     def area(lo, hi):
         d = np.maximum(hi - lo, 0)
         return d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0]
 
-    leaves = []  # (start, count)
+    leaves = []  # the triangle indices of each leaf, in the order they are made
 
     def rec(idx):
-        # returns encoded child ref: >=0 internal node index, <0 leaf -(leaf_index+1)
+        # (reference, lower, upper): >= 0 an inner node's index, < 0 a leaf -(leaf index + 1)
         n = len(idx)
         blo = lo_t[idx].min(0)
         bhi = hi_t[idx].max(0)
@@ -102,22 +99,22 @@ def build(v, t):
         child[me] = (a, b_)
         return me, blo, bhi
 
-    root, rlo, rhi = rec(order)
-    # flatten leaves into triangle order
+    root, rlo, rhi = rec(np.arange(len(t)))
+    # The leaves' triangles, concatenated, are the order the traversal reads them in.
     leaf_start = np.cumsum([0] + [len(leaf) for leaf in leaves])
     tri_order = np.concatenate(leaves)
     L0 = np.array(lo0 or [rlo], np.float32)
     H0 = np.array(hi0 or [rhi], np.float32)
     L1 = np.array(lo1 or [rlo], np.float32)
     H1 = np.array(hi1 or [rhi], np.float32)
-    # encode children: internal >=0 ; leaf: -(start*8 + count) - 1  (count <= 7)
+    # Children: an inner node >= 0; a leaf -(start * 8 + count) - 1 (count <= 7).
     def enc(c):
         if c >= 0:
             return c
         li = -c - 1
         return -(int(leaf_start[li]) * 8 + len(leaves[li])) - 1
     C = np.array([[enc(a), enc(b)] for a, b in child] or [[enc(root), enc(root)]], np.int32)
-    return L0, H0, L1, H1, C, tri_order, root
+    return L0, H0, L1, H1, C, tri_order
 
 
 @wp.func
@@ -143,6 +140,7 @@ def trace_own(L0: wp.array(dtype=wp.vec3), H0: wp.array(dtype=wp.vec3), L1: wp.a
     hits = int(0)
     acc = float(0.0)
     for i in range(n):
+        # The same rays in both kernels (inline: a wp.func would advance a copy of the random state).
         o = c + wp.cw_mul(ext, wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5)) * 0.9
         d = wp.normalize(wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5))
         inv = wp.vec3(1.0 / d[0], 1.0 / d[1], 1.0 / d[2])
@@ -236,6 +234,7 @@ def trace_warp(mesh: wp.uint64, c: wp.vec3, ext: wp.vec3, n: int, out: wp.array(
     hits = int(0)
     acc = float(0.0)
     for i in range(n):
+        # The same rays in both kernels (inline: a wp.func would advance a copy of the random state).
         o = c + wp.cw_mul(ext, wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5)) * 0.9
         d = wp.normalize(wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5))
         q = wp.mesh_query_ray(mesh, o, d, 1e30)
@@ -253,7 +252,7 @@ def main(paths: list[str]) -> None:
         v = s.vertices.astype(np.float32)
         t = s.triangles.astype(np.int32)
         tb = time.perf_counter()
-        L0, H0, L1, H1, C, order, _ = build(v, t)
+        L0, H0, L1, H1, C, order = build(v, t)
         tb = time.perf_counter() - tb
         P = v[t[order]].reshape(-1, 3)
 

@@ -81,7 +81,7 @@ def main(argv=None) -> None:
             for p in args.pattern]
     for device, leaf, pattern in runs:
         if leaf is not None:
-            upload.SMALL_MESH_LEAF_SIZE["cuda" if device.startswith("cuda") else "cpu"] = leaf
+            upload.SMALL_MESH_LEAF_SIZE.update(cpu=leaf, cuda=leaf)
             upload.SMALL_MESH_TRIANGLES = 1 << 62
         r = bench(scene, device, args.samples, args.bounces, pattern=pattern)
         r["leaf_size"] = upload.mesh_leaf_size(device, scene.num_triangles) or 4
