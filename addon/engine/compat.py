@@ -54,9 +54,11 @@ def mesh_arrays(mesh):
     """(vertices (V, 3) float32, triangles (T, 3) int32, material slot per triangle (T,) int32, corner normals
     (T, 3, 3) or None) of an evaluated mesh, or None when it has no triangles; ``foreach_get`` into numpy only.
 
-    Where Blender has them (3.6+), the generic attributes (``position``, the face attribute ``material_index``)
-    and ``loop_triangle_polygons`` are read: they are copied as whole arrays, while ``loop_triangles``
-    properties go through RNA item by item (1M triangles: 5 ms against 180 ms per property).
+    Where Blender has them (3.6+), the generic attributes (``position``, the face attribute ``material_index``,
+    the corner attribute ``.corner_vert``) and ``loop_triangle_polygons`` are read: they are copied as whole
+    arrays, while ``loop_triangles`` properties go through RNA item by item (1M triangles: 5 ms against 180 ms
+    per property). So one such property is read, the corners of each triangle, and the vertex of each corner
+    comes from ``.corner_vert`` (1.3M triangles: 0.16 s less than also reading ``loop_triangles.vertices``).
     """
     mesh.calc_loop_triangles()
     tris = mesh.loop_triangles
@@ -69,8 +71,16 @@ def mesh_arrays(mesh):
         position.data.foreach_get("vector", verts)
     else:
         mesh.vertices.foreach_get("co", verts)
-    idx = np.empty(n_t * 3, np.int32)
-    tris.foreach_get("vertices", idx)
+    corners = np.empty(n_t * 3, np.int32)
+    tris.foreach_get("loops", corners)
+    corner_vert = mesh.attributes.get(".corner_vert")
+    if corner_vert is not None and corner_vert.domain == "CORNER" and corner_vert.data_type == "INT":
+        vertex_of_corner = np.empty(len(mesh.loops), np.int32)
+        corner_vert.data.foreach_get("value", vertex_of_corner)
+        idx = vertex_of_corner[corners]
+    else:
+        idx = np.empty(n_t * 3, np.int32)
+        tris.foreach_get("vertices", idx)
     slots = np.zeros(n_t, np.int32)
     tri_polygons = getattr(mesh, "loop_triangle_polygons", None)
     if tri_polygons is not None:
@@ -83,7 +93,7 @@ def mesh_arrays(mesh):
             slots = per_face[polygon]
     else:
         tris.foreach_get("material_index", slots)
-    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, tris)
+    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, corners)
 
 
 def _all_faces_flat(mesh) -> bool:
@@ -101,10 +111,10 @@ def _all_faces_flat(mesh) -> bool:
     return not smooth.any()
 
 
-def mesh_corner_normals(mesh, tris):
-    """(T, 3, 3) float32 shading normals at the triangle corners (smooth shading, sharp edges, custom split
-    normals, as Blender computes them), or None when every face is flat. Blender 4.1+ has ``corner_normals``;
-    before, ``calc_normals_split`` fills ``loops[].normal``."""
+def mesh_corner_normals(mesh, corners):
+    """(T, 3, 3) float32 shading normals at the triangle corners ``corners`` (T * 3 loop indices): smooth
+    shading, sharp edges, custom split normals, as Blender computes them; None when every face is flat.
+    Blender 4.1+ has ``corner_normals``; before, ``calc_normals_split`` fills ``loops[].normal``."""
     if _all_faces_flat(mesh):
         return None
     n_loops = len(mesh.loops)
@@ -114,8 +124,6 @@ def mesh_corner_normals(mesh, tris):
     else:
         mesh.calc_normals_split()
         mesh.loops.foreach_get("normal", normals)
-    corners = np.empty(len(tris) * 3, np.int32)
-    tris.foreach_get("loops", corners)
     return normals.reshape(-1, 3)[corners].reshape(-1, 3, 3)
 
 

@@ -239,9 +239,9 @@ def intersect_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t_max: float) 
 
 
 @wp.func
-def pdf_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t: float) -> float:
+def pdf_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t: float, pmf: float) -> float:
     """Solid-angle density with which next-event estimation from ``o`` would pick the point the ray (o, d)
-    meets at t, times the light's pmf: the MIS twin of ``sample_light``."""
+    meets at t, times ``pmf``, the probability that it picks the light: the MIS twin of ``sample_light``."""
     q = o + t * d
     pdf = float(0.0)
     if light.kind == POINT or light.kind == SPOT:
@@ -253,7 +253,7 @@ def pdf_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t: float) -> float:
                 pdf = pdf_uniform_cone(omc)
     elif light.kind == AREA_RECT or light.kind == AREA_ELLIPSE:
         pdf = area_pdf(light, o, q)
-    return pdf * light.pmf
+    return pdf * pmf
 
 
 @wp.func

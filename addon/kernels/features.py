@@ -28,6 +28,9 @@ class Features:
     resample_lights: bool = False
     """Many emitters to choose from: next-event estimation resamples candidates by distance and angle
     (light_choice.py) instead of picking by power alone."""
+    tree_lights: bool = False
+    """Many emitters and no sun among them: next-event estimation picks one by a light tree (light_tree.py)
+    instead (resample_lights is then off)."""
     random_pattern: bool = False
     """Independent random numbers instead of the Owen-scrambled Sobol sequence (the "Random" pattern)."""
     split_lights: bool = False
@@ -47,15 +50,31 @@ def splits_lights(scene: Scene) -> bool:
     return 0 < len(scene.lights) <= SPLIT_MAX_LIGHTS
 
 
-def resamples_lights(scene: Scene) -> bool:
-    """More entries in the light distribution than resampling draws candidates (light_choice.RIS_CANDIDATES):
-    emissive triangles, and the light objects unless they are split."""
-    from .light_choice import RIS_CANDIDATES
-
+def light_entries(scene: Scene) -> int:
+    """Entries of the light distribution, at most: emissive triangles, and the light objects unless they are
+    split."""
     emissive = np.asarray(scene.material_emission, np.float64).reshape(-1, 3).max(axis=1, initial=0.0) > 0
     tris = int(np.count_nonzero(emissive[np.asarray(scene.triangle_material)])) if len(scene.triangles) else 0
-    entries = tris + (0 if splits_lights(scene) else len(scene.lights))
-    return entries > RIS_CANDIDATES
+    return tris + (0 if splits_lights(scene) else len(scene.lights))
+
+
+TREE_MIN_ENTRIES = 5
+"""From this many entries on, the light tree picks (below, the power distribution alone)."""
+
+
+def tree_lights(scene: Scene) -> bool:
+    """Enough entries for the tree, and no sun among them: a sun has no position to bound (it is an entry
+    only when the light objects are not split)."""
+    sun_entries = not splits_lights(scene) and bool(np.any(scene.lights.kind == LIGHT_KINDS["SUN"]))
+    return light_entries(scene) >= TREE_MIN_ENTRIES and not sun_entries
+
+
+def resamples_lights(scene: Scene) -> bool:
+    """More entries in the light distribution than resampling draws candidates (light_choice.RIS_CANDIDATES),
+    where the tree does not pick."""
+    from .light_choice import RIS_CANDIDATES
+
+    return light_entries(scene) > RIS_CANDIDATES and not tree_lights(scene)
 
 
 PATTERNS = ("SOBOL_BURLEY", "RANDOM")
@@ -78,6 +97,7 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
         instances=len(scene.instances) > 0,
         split_lights=splits_lights(scene),
         resample_lights=resamples_lights(scene),
+        tree_lights=tree_lights(scene),
         random_pattern=pattern == "RANDOM",
     )
 

@@ -30,6 +30,7 @@ from .analytic_lights import (
     sun_pickup,
 )
 from .light_choice import LightSet, choose_light
+from .light_tree import pmf_light_tree
 from .lights import pdf_emissive_triangle, sample_triangle_light
 from .traversal import Geometry, InstanceSet, closest_hit, hit_material, hit_position, hit_shading_normal, occluded
 from .offset import offset_ray_origin
@@ -87,10 +88,11 @@ def finite_vec3(v: wp.vec3) -> bool:
 
 @wp.func
 def add_light_hits(lights: LightSet, origin: wp.vec3, direction: wp.vec3, t_end: float, camera_ray: bool,
-                   bsdf_pdf: float) -> wp.vec3:
+                   bsdf_pdf: float, prev_p: wp.vec3, prev_ns: wp.vec3, tree: bool) -> wp.vec3:
     """Radiance from every light with extent that the segment (origin, direction, t < t_end) passes through:
     lights do not block rays, so each one met adds its emission (weighted by MIS for BSDF rays) and the ray
-    goes on, as in Cycles."""
+    goes on, as in Cycles. A BSDF ray left the vertex (prev_p, prev_ns); ``tree``: lights were picked there
+    by the light tree (compile-time constant)."""
     total = wp.vec3(0.0)
     query = wp.bvh_query_ray(lights.bvh, origin, direction)
     item = int(0)
@@ -107,7 +109,10 @@ def add_light_hits(lights: LightSet, origin: wp.vec3, direction: wp.vec3, t_end:
             le = emitted(light, origin, origin + t * direction)
             w = float(1.0)
             if not camera_ray:
-                w = power_heuristic(bsdf_pdf, pdf_light(light, origin, direction, t))
+                pmf = light.pmf
+                if tree:
+                    pmf = pmf_light_tree(lights.tree, prev_p, prev_ns, lights.num_triangles + index)
+                w = power_heuristic(bsdf_pdf, pdf_light(light, origin, direction, t, pmf))
             total += w * le
     return total
 
@@ -145,11 +150,11 @@ def direct(radiance: wp.vec3, shadow_rays: int) -> Direct:
 
 
 @wp.func
-def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, lights: LightSet, tri: int, p: wp.vec3,
-                         p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
+def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, lights: LightSet, tri: int, pmf: float,
+                         p: wp.vec3, p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
                          instanced: bool) -> Direct:
-    """Reflected radiance at p from one point on emissive triangle ``tri`` (already picked with its pmf),
-    MIS-weighted against cosine sampling; f cos / pdf with f = albedo / π."""
+    """Reflected radiance at p from one point on emissive triangle ``tri`` (already picked with probability
+    ``pmf``), MIS-weighted against cosine sampling; f cos / pdf with f = albedo / π."""
     ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points, u1, u2)
     to_light = ls.position - p
     dist2 = wp.dot(to_light, to_light)
@@ -162,7 +167,7 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, ligh
     cos_light = wp.dot(ls.normal, wi)
     if cos_surface <= 0.0 or wp.dot(n, wi) <= 0.0 or cos_light == 0.0 or ls.pdf_area <= 0.0:
         return direct(wp.vec3(0.0), 0)
-    light_pdf = pdf_emissive_triangle(lights.triangle_pmf[tri], lights.areas[tri], dist, cos_light)
+    light_pdf = pdf_emissive_triangle(pmf, lights.areas[tri], dist, cos_light)
     # Aim at the light point moved off the light towards us, and stop just before it.
     target = offset_ray_origin(ls.position, ls.error, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
     if occluded(geo, inst, p_out, target - p_out, 1.0, instanced):
@@ -172,10 +177,11 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, ligh
 
 
 @wp.func
-def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, p: wp.vec3, p_out: wp.vec3,
-                      n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float, instanced: bool) -> Direct:
-    """Reflected radiance at p from one sample of light object ``alight``, divided by the probability
-    ``alight.pmf`` that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
+def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, pmf: float, p: wp.vec3,
+                      p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
+                      instanced: bool) -> Direct:
+    """Reflected radiance at p from one sample of light object ``alight``, divided by the probability ``pmf``
+    that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
     als = sample_light(alight, p, u1, u2)
     if als.valid == 0:
         return direct(wp.vec3(0.0), 0)
@@ -190,12 +196,12 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, p
         blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced)
     if blocked:
         return direct(wp.vec3(0.0), 1)
-    weight = cos_surface * INV_PI / alight.pmf
+    weight = cos_surface * INV_PI / pmf
     if als.pdf > 0.0:
         # A light with extent: MIS against BSDF rays that could hit it.
         w = float(1.0)
         if (alight.flags & HITTABLE) != 0:
-            w = power_heuristic(alight.pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
+            w = power_heuristic(pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
         weight = weight * w / als.pdf
     return direct(weight * wp.cw_mul(rho, als.radiance), 1)
 
@@ -217,6 +223,7 @@ def trace_kernel(features: Features):
     INSTANCES = features.instances
     SPLIT = features.split_lights
     RESAMPLE = features.resample_lights
+    TREE = features.tree_lights
     draw = random_block if features.random_pattern else sobol_block
 
     def trace_paths(
@@ -263,13 +270,17 @@ def trace_kernel(features: Features):
             alpha = float(1.0)
             throughput = wp.vec3(1.0)
             bsdf_pdf = float(0.0)  # solid-angle pdf of the direction that led to the current vertex
+            # The vertex that direction left, as next-event estimation saw it (for the light tree's pmf).
+            prev_p = wp.vec3(0.0)
+            prev_ns = wp.vec3(0.0, 0.0, 1.0)
 
             for bounce in range(max_bounces + 1):
                 hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES))
                 rays += 1
                 if wp.static(HIT_LIGHTS):
                     radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
-                                                                     bsdf_pdf))
+                                                                     bsdf_pdf, prev_p, prev_ns,
+                                                                     wp.static(TREE and not SPLIT)))
                 if not hit.found:
                     if wp.static(TRANSPARENT):
                         if bounce == 0:
@@ -298,8 +309,10 @@ def trace_kernel(features: Features):
                     w = float(1.0)
                     # Instanced meshes hold no lights (emitters are flattened), so their pmf is 0.
                     if bounce > 0 and hit.instance < 0 and lights.triangle_pmf[face] > 0.0:
-                        light_pdf = pdf_emissive_triangle(lights.triangle_pmf[face], lights.areas[face], hit.t,
-                                                          cos_in)
+                        pmf = lights.triangle_pmf[face]
+                        if wp.static(TREE):
+                            pmf = pmf_light_tree(lights.tree, prev_p, prev_ns, lights.triangle_entry[face])
+                        light_pdf = pdf_emissive_triangle(pmf, lights.areas[face], hit.t, cos_in)
                         w = power_heuristic(bsdf_pdf, light_pdf)
                     radiance += w * wp.cw_mul(throughput, le)
 
@@ -317,19 +330,22 @@ def trace_kernel(features: Features):
                 u_dir = wp.static(draw)(sobol, index, pseed, 2 + 2 * bounce)
                 u1 = u_nee[0]
                 u2 = u_nee[1]
+                prev_p = p
+                prev_ns = ns
                 if lights.count > 0:
                     # u_dir[2] is free unless lights are split, and lights are resampled only when not split.
                     choice = choose_light(lights, p, ns, u_nee[2], u_dir[2],
-                                          wp.static(RESAMPLE))
+                                          wp.static(RESAMPLE), wp.static(TREE))
                     entry = choice.entry
-                    if entry < lights.num_triangles:
-                        d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], p, p_out, n, ns,
-                                                 rho, u1, u2, wp.static(INSTANCES))
+                    # entry -1: the tree found no emitter that can light p.
+                    if entry >= 0 and entry < lights.num_triangles:
+                        d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], choice.pmf, p,
+                                                 p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
                         radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
-                    elif wp.static(ANALYTIC and not SPLIT):
-                        d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], p, p_out, n,
-                                              ns, rho, u1, u2, wp.static(INSTANCES))
+                    elif entry >= 0 and wp.static(ANALYTIC and not SPLIT):
+                        d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], choice.pmf,
+                                              p, p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
                         radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
@@ -341,7 +357,7 @@ def trace_kernel(features: Features):
                                 u_light = wp.static(draw)(sobol, index, pseed, SPLIT_LIGHT_BLOCKS + 16 * bounce + k)
                             u1 = u_light[2]
                             u2 = u_light[3]
-                            d = direct_from_light(geo, inst, alight, p, p_out, n, ns, rho, u1, u2,
+                            d = direct_from_light(geo, inst, alight, alight.pmf, p, p_out, n, ns, rho, u1, u2,
                                                   wp.static(INSTANCES))
                             radiance += wp.cw_mul(throughput, d.radiance)
                             rays += d.shadow_rays

@@ -12,6 +12,9 @@ true contribution, the lower its variance. (For stratified candidates the expect
 (1/M) sum_j f(x_j) / p(x_j), a stratified estimate, hence unbiased.)
 
 MIS weights keep using the power pmf on both sides (NEE and BSDF hits), so they still sum to one.
+
+With many emitters and no sun, a light tree (light_tree.py) replaces both: it picks by importance at the point
+in one walk down the tree, and its pmf, unlike resampling's, has a closed form that MIS uses on both sides.
 G gives a light below the shading point's horizon HORIZON_WEIGHT of its weight rather than none, so that an
 area light whose centre is below the horizon but part above keeps its support.
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 import warp as wp
 
 from .analytic_lights import AnalyticLight
+from .light_tree import LightTree, sample_light_tree
 from .sampling import sample_discrete_cdf
 
 RIS_CANDIDATES = 4
@@ -52,6 +56,10 @@ class LightSet:
     entry_geometry: wp.array(dtype=wp.vec4)
     entry_scale: wp.array(dtype=float)
     """Per entry, for resampling: (centre, floor²) and irradiance per unit power (upload.resampling_geometry)."""
+    tree: LightTree
+    """Over the entries, where the scene samples lights by tree (features.tree_lights; else a placeholder)."""
+    triangle_entry: wp.array(dtype=wp.int32)
+    """Per triangle of the scene: its entry of the distribution (-1: not a light); only with the tree."""
 
 
 
@@ -59,8 +67,11 @@ class LightSet:
 class LightChoice:
     entry: int
     """Index into the distribution (``LightSet.cdf``)."""
+    pmf: float
+    """Probability of the entry: the estimate divides by it, and MIS weighs with it (the power pmf unless
+    the tree picked it)."""
     weight: float
-    """Factor on the entry's estimate (which divides by its power pmf): 1 without resampling."""
+    """Factor on the entry's estimate: 1 without resampling."""
 
 
 @wp.func
@@ -81,13 +92,28 @@ def irradiance_factor(lights: LightSet, entry: int, p: wp.vec3, ns: wp.vec3) -> 
 
 
 @wp.func
+def entry_power_pmf(lights: LightSet, entry: int) -> float:
+    """Probability of ``entry`` in the distribution by power."""
+    if entry < lights.num_triangles:
+        return lights.triangle_pmf[lights.triangles[entry]]
+    return lights.lights[entry - lights.num_triangles].pmf
+
+
+@wp.func
 def choose_light(lights: LightSet, p: wp.vec3, ns: wp.vec3, u_select: float, u_keep: float,
-                 resample: bool) -> LightChoice:
-    """The entry to sample from p (see the module's docstring); ``resample`` is a compile-time constant."""
+                 resample: bool, tree: bool) -> LightChoice:
+    """The entry to sample from p (see the module's docstring), -1 if none can light it; ``resample`` and
+    ``tree`` are compile-time constants."""
     c = LightChoice()
+    c.weight = 1.0
+    if tree:
+        pick = sample_light_tree(lights.tree, p, ns, u_select)
+        c.entry = pick.entry
+        c.pmf = pick.pmf
+        return c
     if not resample:
         c.entry = sample_discrete_cdf(lights.cdf, lights.count, u_select)
-        c.weight = 1.0
+        c.pmf = entry_power_pmf(lights, c.entry)
         return c
     total = float(0.0)
     kept = int(-1)
@@ -106,5 +132,9 @@ def choose_light(lights: LightSet, p: wp.vec3, ns: wp.vec3, u_select: float, u_k
         else:
             u = (u - share) / (1.0 - share)
     c.entry = kept
+    if kept < 0:
+        c.pmf = 0.0
+        return c
+    c.pmf = entry_power_pmf(lights, kept)
     c.weight = (total / float(RIS_CANDIDATES)) / kept_g
     return c

@@ -17,8 +17,11 @@ import warp as wp
 from .offset import barycentric_point
 from .sampling import sample_triangle_uniform
 
-# Rec. 709 luminance weights: what "power" means for choosing among coloured lights.
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+# What "power" means for choosing among coloured lights: the mean of R, G and B. Luminance weights (Rec. 709)
+# would pick a blue light 10x less often than a green one of the same power and leave the blue channel the
+# noisiest; relMSE averages the channels, and on blend_scenes/bench/many_lights (225 coloured lights) the mean
+# gave 1.2x lower relMSE than luminance with the light tree (128 spp, 8 bounces, this CPU).
+SELECTION_WEIGHTS = np.full(3, 1.0 / 3.0)
 
 
 @dataclass
@@ -48,8 +51,8 @@ class LightSelection:
 
 
 def triangle_powers(emission: np.ndarray, areas: np.ndarray) -> np.ndarray:
-    """Power of a two-sided Lambertian emitter: 2 π A L (luminance)."""
-    return 2 * np.pi * areas.astype(np.float64) * np.maximum(emission.astype(np.float64) @ LUMINANCE, 0.0)
+    """Power of a two-sided Lambertian emitter: 2 π A L (L: the mean of its channels, SELECTION_WEIGHTS)."""
+    return 2 * np.pi * areas.astype(np.float64) * np.maximum(emission.astype(np.float64) @ SELECTION_WEIGHTS, 0.0)
 
 
 def build_light_selection(emission: np.ndarray, areas: np.ndarray,

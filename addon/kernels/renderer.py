@@ -49,7 +49,7 @@ class Renderer:
         self.gpu = wp.get_device(device).is_cuda
         self.features = features_of(self.scene, pattern)
         self.kernel = trace_kernel(self.features)
-        self.dscene = upload_scene(self.scene, device)
+        self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights)
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
         # Nothing emits and the world is black: every path carries zero, so the image is black at once (a

@@ -13,8 +13,9 @@ from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import Materials
 from .light_choice import LightSet
+from .light_tree import LightTreeArrays, build_light_tree, upload_light_tree
 from .traversal import Geometry, InstanceSet
-from .lights import LUMINANCE, LightSelection, build_light_selection
+from .lights import SELECTION_WEIGHTS, LightSelection, build_light_selection
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
 from .scene import Scene
 from .validate import triangle_areas
@@ -56,13 +57,20 @@ def mesh_leaf_size(device: str, num_triangles: int) -> int | None:
     return SMALL_MESH_LEAF_SIZE["cuda" if str(device).startswith("cuda") else "cpu"]
 
 
+def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
+    """``a`` as a Warp array on ``device``. On the CPU it shares numpy's memory instead of copying it (the
+    uploaded arrays are only read, and the Warp array keeps ``a`` alive): 0.1 s less for 1.6 M triangles."""
+    return wp.array(np.ascontiguousarray(a), dtype=dtype, device=device, copy=False)
+
+
 def triangle_mesh(points: wp.array, indices: wp.array, device: str) -> wp.Mesh:
     """A Warp mesh with its BVH (Warp's default builder for the device: SAH on the CPU, LBVH on CUDA)."""
     return wp.Mesh(points=points, indices=indices, bvh_leaf_size=mesh_leaf_size(device, indices.shape[0] // 3))
 
 
-def upload_scene(scene: Scene, device: str) -> DeviceScene:
-    """Copy a sanitized scene to ``device`` and build its BVH (Warp's default builder for the device)."""
+def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceScene:
+    """Copy a sanitized scene to ``device`` and build its BVH (Warp's default builder for the device), and
+    the light tree if ``light_tree`` (features.tree_lights)."""
     init_warp()
     tris = np.ascontiguousarray(scene.triangles, np.int32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
@@ -80,10 +88,10 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
 
     def arr(a, dtype):
         a = np.ascontiguousarray(a)
-        return wp.array(a if len(a) else np.zeros((1,) + a.shape[1:], a.dtype), dtype=dtype, device=device)
+        return device_array(a if len(a) else np.zeros((1,) + a.shape[1:], a.dtype), dtype, device)
 
-    points = wp.array(verts, dtype=wp.vec3, device=device)
-    indices = wp.array(flat, dtype=wp.int32, device=device)
+    points = device_array(verts, wp.vec3, device)
+    indices = device_array(flat, wp.int32, device)
     mesh = triangle_mesh(points, indices, device)
 
     geo = Geometry()
@@ -124,6 +132,11 @@ def upload_scene(scene: Scene, device: str) -> DeviceScene:
     geometry, scale = resampling_geometry(selection, scene, areas, sun_disc)
     ls.entry_geometry = arr(geometry, wp.vec4)
     ls.entry_scale = arr(scale, wp.float32)
+    ls.tree = upload_light_tree(light_tree_of(scene, selection, scale, light_tree), device)
+    triangle_entry = np.full(len(tris) if light_tree else 1, -1, np.int32)
+    if light_tree:
+        triangle_entry[selection.triangles] = np.arange(len(selection.triangles), dtype=np.int32)
+    ls.triangle_entry = arr(triangle_entry, wp.int32)
 
     instances, instance_objects = upload_instances(scene, device, smooth)
 
@@ -168,7 +181,7 @@ def analytic_powers(scene: Scene, sun_area: float) -> np.ndarray:
     L = scene.lights
     if len(L) == 0:
         return np.zeros(0)
-    lum = np.maximum(L.radiance.astype(np.float64) @ LUMINANCE, 0.0)
+    lum = np.maximum(L.radiance.astype(np.float64) @ SELECTION_WEIGHTS, 0.0)
     r = L.radius.astype(np.float64)
     kind = L.kind
     power = np.zeros(len(L))
@@ -207,6 +220,23 @@ def resampling_geometry(selection: LightSelection, scene: Scene, areas: np.ndarr
     scale = np.where(sun, -1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
     geo = np.concatenate([tri_geo, np.c_[centre, floor2]])
     return geo.astype(np.float32), np.concatenate([tri_scale, scale]).astype(np.float32)
+
+
+def light_tree_of(scene: Scene, selection: LightSelection, scale: np.ndarray, use_tree: bool) -> LightTreeArrays:
+    """The light tree over the entries of ``selection``: emissive triangles bounded by their boxes, light
+    objects by ``light_bounds``, each weighing its pmf times ``scale`` (resampling_geometry: irradiance per
+    unit power). A one-node placeholder where the scene does not use it."""
+    if not use_tree or selection.count == 0:
+        return build_light_tree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    v = scene.vertices[scene.triangles[selection.triangles]].astype(np.float64)
+    lowers, uppers = [v.min(axis=1)], [v.max(axis=1)]
+    pmf = [selection.triangle_pmf[selection.triangles].astype(np.float64)]
+    if not selection.split_analytic and len(scene.lights):
+        lo, hi = light_bounds(scene.lights, np.arange(len(scene.lights)))
+        lowers.append(lo)
+        uppers.append(hi)
+        pmf.append(selection.analytic_pmf.astype(np.float64))
+    return build_light_tree(np.concatenate(lowers), np.concatenate(uppers), np.concatenate(pmf) * scale)
 
 
 def analytic_structs(L: Lights, pmf: np.ndarray) -> list:
@@ -254,7 +284,7 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
         a = np.ascontiguousarray(a)
         if not len(a):
             a = np.zeros((1,) + shape_tail, a.dtype)
-        return wp.array(a, dtype=dtype, device=device)
+        return device_array(a, dtype, device)
 
     mesh_ids, lowers, uppers = [], [], []
     for m in range(I.num_meshes):
@@ -262,8 +292,7 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
         if not len(t):  # every triangle was dropped: a zero-area stand-in that nothing hits
             v, t = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32)
-        mesh = triangle_mesh(wp.array(np.ascontiguousarray(v), dtype=wp.vec3, device=device),
-                             wp.array(np.ascontiguousarray(t).reshape(-1), dtype=wp.int32, device=device), device)
+        mesh = triangle_mesh(device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device), device)
         keep.append(mesh)
         mesh_ids.append(mesh.id)
         lowers.append(v.min(axis=0))

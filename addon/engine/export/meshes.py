@@ -58,7 +58,9 @@ class MeshExport:
         with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf vertices: dropped, with a warning, later
             world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
         self.vertices.append(world.astype(np.float32))
-        if local.normals is not None:
+        if local.normals is not None and np.array_equal(matrix[:3, :3], np.eye(3)):
+            self.corner_normals.append(local.normals)  # no rotation or scale: the normals as they are
+        elif local.normals is not None:
             # Normals transform by the inverse transpose, and are renormalized (non-uniform scale). Directions
             # need no float64: float32 keeps them to 1e-7, and halves the time on million-triangle meshes.
             inv_t = np.linalg.inv(matrix[:3, :3]).T.astype(np.float32)

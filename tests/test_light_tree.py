@@ -1,0 +1,106 @@
+"""The light tree (addon/kernels/light_tree.py): its sampling matches its pmf (χ² over the entries), the pmf
+sums to one where every emitter can reach the point, emitters that cannot light a point are never picked, and
+the feature choice (tree, resampling or power) follows the scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import warp as wp
+
+from addon.kernels.device import init_warp
+from addon.kernels.features import TREE_MIN_ENTRIES, features_of
+from addon.kernels.scene import LIGHT_KINDS
+from addon.kernels.light_tree import (
+    LightTree,
+    build_light_tree,
+    pmf_light_tree,
+    sample_light_tree,
+    upload_light_tree,
+)
+from tests.analytic_scenes import plane_under_point_lights
+from tests.chi2 import chi2_test
+
+N_SAMPLES = 400_000
+POINTS = 3  # shading points per device, each its own χ² test (Šidák-corrected)
+
+
+@wp.kernel
+def draw_entries(tree: LightTree, p: wp.vec3, n: wp.vec3, seed: int, out: wp.array(dtype=wp.int32),
+                 pmf_out: wp.array(dtype=float)):
+    i = wp.tid()
+    rng = wp.rand_init(seed, i)
+    pick = sample_light_tree(tree, p, n, wp.randf(rng))
+    out[i] = pick.entry
+    # The pmf sampling reports must be the pmf that MIS recomputes leaf to root.
+    pmf_out[i] = pick.pmf - pmf_light_tree(tree, p, n, pick.entry)
+
+
+@wp.kernel
+def entry_pmfs(tree: LightTree, p: wp.vec3, n: wp.vec3, out: wp.array(dtype=float)):
+    e = wp.tid()
+    out[e] = pmf_light_tree(tree, p, n, e)
+
+
+def random_lights(count: int, seed: int):
+    """Boxes of assorted sizes over a 10 m square, 0.5 to 3 m up, of intensities over four decades, and a few
+    of intensity 0 (left out of the tree)."""
+    rng = np.random.default_rng(seed)
+    centre = np.c_[rng.uniform(-5, 5, (count, 2)), rng.uniform(0.5, 3.0, count)]
+    half = rng.uniform(0.0, 0.3, (count, 3)) * (rng.random((count, 1)) < 0.7)
+    phi = 10 ** rng.uniform(-2, 2, count)
+    phi[rng.choice(count, 3, replace=False)] = 0.0
+    return centre - half, centre + half, phi
+
+
+@pytest.mark.parametrize("count", [TREE_MIN_ENTRIES, 37, 500])
+def test_tree_sampling_matches_its_pmf(device, count):
+    init_warp()
+    lo, hi, phi = random_lights(count, seed=count)
+    arrays = build_light_tree(lo, hi, phi)
+    assert np.all(arrays.entry_leaf[phi == 0] == -1)
+    tree = upload_light_tree(arrays, device)
+    points = [((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),  # below them all, facing up: every emitter can reach it
+              ((4.0, -4.0, 1.5), (-0.6, 0.6, 0.5)),  # among them, tilted
+              ((0.0, 0.0, 2.0), (0.0, 0.0, 1.0))]  # halfway up: the lower ones are below its horizon
+    for k, (p, n) in enumerate(points):
+        n = np.asarray(n) / np.linalg.norm(n)
+        p_, n_ = wp.vec3(*p), wp.vec3(*n)
+        pmf = wp.empty(count, dtype=float, device=device)
+        wp.launch(entry_pmfs, count, inputs=[tree, p_, n_, pmf], device=device)
+        pmf = pmf.numpy().astype(np.float64)
+        out = wp.empty(N_SAMPLES, dtype=wp.int32, device=device)
+        diff = wp.empty(N_SAMPLES, dtype=float, device=device)
+        wp.launch(draw_entries, N_SAMPLES, inputs=[tree, p_, n_, 17 + k, out, diff], device=device)
+        drawn = out.numpy()
+        assert np.all(pmf[phi == 0] == 0) and not np.any(np.isin(drawn, np.flatnonzero(phi == 0)))
+        # An emitter whose bounding sphere lies wholly below the point's horizon cannot light it: never picked.
+        leaf = arrays.entry_leaf[phi > 0]
+        centre = 0.5 * (arrays.lower[leaf] + arrays.upper[leaf])
+        below = (centre - np.asarray(p)) @ n < -arrays.radius[leaf] - 1e-4
+        assert np.all(pmf[phi > 0][below] == 0)
+        if k == 2:
+            assert below.any()
+        if k == 0:
+            assert abs(pmf.sum() - 1) < 1e-5, pmf.sum()
+        assert np.abs(diff.numpy()[drawn >= 0]).max() <= 1e-5 * pmf.max()
+        none = 1.0 - pmf.sum()  # where no emitter the walk meets can reach the point
+        observed = np.append(np.bincount(drawn[drawn >= 0], minlength=count), np.count_nonzero(drawn < 0))
+        expected = N_SAMPLES * np.append(pmf, max(none, 0.0))
+        keep = expected > 0
+        assert observed[~keep].sum() == 0, "an entry of pmf 0 was drawn"
+        passed, p_value, text = chi2_test(observed[keep], expected[keep], 3 * POINTS * 2)
+        print(f"\nMEASURED χ² light tree, {count} entries, point {k}, on {device}: {text}")
+        assert passed, text
+
+
+def test_features_choose_the_tree_for_many_lights_without_a_sun():
+    few, _ = plane_under_point_lights(TREE_MIN_ENTRIES - 1)
+    many, _ = plane_under_point_lights(12)
+    assert not features_of(few).tree_lights
+    f = features_of(many)
+    assert f.tree_lights and not f.resample_lights
+    # A sun among the entries has no position: resampling picks instead.
+    many.lights.kind[0] = LIGHT_KINDS["SUN"]
+    f = features_of(many)
+    assert not f.tree_lights and f.resample_lights
