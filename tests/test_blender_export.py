@@ -99,3 +99,47 @@ def test_no_camera_is_a_clear_error(bpy_addon):
     with pytest.raises(RuntimeError, match="no camera"):
         bpy.context.scene.render.engine = "WARPTRACE"
         bpy.ops.render.render()
+
+
+@pytest.mark.parametrize("shape", ["icosphere", "monkey_sharp", "cube_flat"])
+def test_mesh_arrays_read_what_loop_triangles_hold(bpy_addon, shape):
+    """compat.mesh_arrays' fast paths (all-triangle faces read as ``.corner_vert``, per-vertex normals read
+    per vertex) give exactly the triangles and corner normals that Blender's ``loop_triangles`` and
+    ``corner_normals`` give, item by item: an all-triangle smooth mesh, a mixed one with a sharp edge, a flat
+    cube."""
+    bpy = bpy_addon
+    from addon.engine import compat
+    from blend_scenes import builders
+
+    builders.empty_scene(8, 8)
+    if shape == "icosphere":
+        bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=3)
+        bpy.ops.object.shade_smooth()
+    elif shape == "monkey_sharp":
+        bpy.ops.mesh.primitive_monkey_add()
+        bpy.ops.object.shade_smooth()
+        me = bpy.context.object.data
+        sharp = me.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
+        sharp.data[0].value = True
+    else:
+        bpy.ops.mesh.primitive_cube_add()
+    ob = bpy.context.object.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ob.to_mesh()
+    try:
+        verts, tris, slots, normals = compat.mesh_arrays(me)
+        lt = me.loop_triangles
+        expected = np.empty(len(lt) * 3, np.int32)
+        lt.foreach_get("vertices", expected)
+        assert np.array_equal(tris.reshape(-1), expected)
+        if shape == "cube_flat":
+            assert normals is None
+        else:
+            corners = np.empty(len(lt) * 3, np.int32)
+            lt.foreach_get("loops", corners)
+            cn = np.empty(len(me.loops) * 3, np.float32)
+            me.corner_normals.foreach_get("vector", cn)
+            assert np.abs(normals.reshape(-1, 3) - cn.reshape(-1, 3)[corners]).max() < 1e-6
+            if shape == "monkey_sharp":
+                assert me.normals_domain == "CORNER"
+    finally:
+        ob.to_mesh_clear()

@@ -35,12 +35,13 @@ def test_emitter_over_a_plane(device, light):
 @pytest.mark.parametrize("count", [3, SPLIT_MAX_LIGHTS + 4])
 def test_point_lights_over_a_plane(device, pattern, count):
     """Direct light of several coloured point lights, ρ/π Σ I cos θ / d², per region: with few lights each is
-    sampled at every vertex (split), with more one is picked by power; both sampling patterns.
+    sampled at every vertex (split), with more one is picked by the light tree; both sampling patterns.
 
     The z-scores use the film's per-sample variance, which for Sobol samples overstates the variance of the
     mean (they converge faster than independent ones): the test stays a test of bias, only more lenient."""
     scene, expected = plane_under_point_lights(count)
     assert features_of(scene).split_lights == (count <= SPLIT_MAX_LIGHTS)
+    assert features_of(scene).tree_lights == (count > SPLIT_MAX_LIGHTS)
     with Renderer(scene, device=device, max_bounces=1, seed=4, pattern=pattern) as r:
         render_progressive(r, samples=32)
         mean, var = r.film.mean(), r.film.variance_of_mean()

@@ -57,8 +57,11 @@ def mesh_arrays(mesh):
     Where Blender has them (3.6+), the generic attributes (``position``, the face attribute ``material_index``,
     the corner attribute ``.corner_vert``) and ``loop_triangle_polygons`` are read: they are copied as whole
     arrays, while ``loop_triangles`` properties go through RNA item by item (1M triangles: 5 ms against 180 ms
-    per property). So one such property is read, the corners of each triangle, and the vertex of each corner
-    comes from ``.corner_vert`` (1.3M triangles: 0.16 s less than also reading ``loop_triangles.vertices``).
+    per property). So at most one such property is read, the corners of each triangle, and the vertex of each
+    corner comes from ``.corner_vert`` (1.3M triangles: 0.16 s less than also reading
+    ``loop_triangles.vertices``). Where every face is a triangle, not even that: loop triangle i is then face i
+    with corners 3i, 3i + 1, 3i + 2 (Blender keeps a face's corners contiguous, in face order, and a triangle
+    face as it is), so the triangles are ``.corner_vert`` itself (0.18 s less on the first read of 1.3M).
     """
     mesh.calc_loop_triangles()
     tris = mesh.loop_triangles
@@ -71,14 +74,21 @@ def mesh_arrays(mesh):
         position.data.foreach_get("vector", verts)
     else:
         mesh.vertices.foreach_get("co", verts)
-    corners = np.empty(n_t * 3, np.int32)
-    tris.foreach_get("loops", corners)
     corner_vert = mesh.attributes.get(".corner_vert")
+    n_corners = len(mesh.loops)
     if corner_vert is not None and corner_vert.domain == "CORNER" and corner_vert.data_type == "INT":
-        vertex_of_corner = np.empty(len(mesh.loops), np.int32)
+        vertex_of_corner = np.empty(n_corners, np.int32)
         corner_vert.data.foreach_get("value", vertex_of_corner)
-        idx = vertex_of_corner[corners]
+        if n_t == len(mesh.polygons) and n_corners == 3 * n_t:  # every face a triangle
+            corners = np.arange(n_corners, dtype=np.int32)
+            idx = vertex_of_corner
+        else:
+            corners = np.empty(n_t * 3, np.int32)
+            tris.foreach_get("loops", corners)
+            idx = vertex_of_corner[corners]
     else:
+        corners = np.empty(n_t * 3, np.int32)
+        tris.foreach_get("loops", corners)
         idx = np.empty(n_t * 3, np.int32)
         tris.foreach_get("vertices", idx)
     slots = np.zeros(n_t, np.int32)
@@ -93,29 +103,33 @@ def mesh_arrays(mesh):
             slots = per_face[polygon]
     else:
         tris.foreach_get("material_index", slots)
-    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, corners)
+    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, corners, idx)
 
 
 def _all_faces_flat(mesh) -> bool:
+    """Before Blender 4.1 (no ``normals_domain``): no custom normals and no smooth face."""
     if mesh.has_custom_normals:
         return False
-    if VERSION >= (4, 1, 0):
-        sharp = mesh.attributes.get("sharp_face")
-        if sharp is None:  # no attribute: every face is smooth
-            return len(mesh.polygons) == 0
-        flags = np.empty(len(mesh.polygons), bool)
-        sharp.data.foreach_get("value", flags)
-        return bool(flags.all())
     smooth = np.empty(len(mesh.polygons), bool)
     mesh.polygons.foreach_get("use_smooth", smooth)
     return not smooth.any()
 
 
-def mesh_corner_normals(mesh, corners):
-    """(T, 3, 3) float32 shading normals at the triangle corners ``corners`` (T * 3 loop indices): smooth
-    shading, sharp edges, custom split normals, as Blender computes them; None when every face is flat.
-    Blender 4.1+ has ``corner_normals``; before, ``calc_normals_split`` fills ``loops[].normal``."""
-    if _all_faces_flat(mesh):
+def mesh_corner_normals(mesh, corners, vertices):
+    """(T, 3, 3) float32 shading normals at the triangle corners ``corners`` (T * 3 loop indices, whose
+    vertices are ``vertices``): smooth shading, sharp edges, custom split normals, as Blender computes them;
+    None when every face is flat. Blender 4.1+ has ``corner_normals``, and says in ``normals_domain`` where the
+    normals vary: per face (all flat), per vertex (smooth, no sharp edge, no custom normal: the vertex normals,
+    3.9M corners read as 0.66M vertices, 0.08 s less) or per corner. Before 4.1, ``calc_normals_split`` fills
+    ``loops[].normal``."""
+    domain = getattr(mesh, "normals_domain", None)
+    if domain == "FACE":
+        return None
+    if domain == "POINT":
+        normals = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertex_normals.foreach_get("vector", normals)
+        return normals.reshape(-1, 3)[vertices].reshape(-1, 3, 3)
+    if domain is None and _all_faces_flat(mesh):
         return None
     n_loops = len(mesh.loops)
     normals = np.empty(n_loops * 3, np.float32)
