@@ -7,7 +7,7 @@
 #   benchmarks/device_run.sh quick     the Cornell box against two older kernels, and rays/s at 1e6 and 1e7 triangles
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
-# Needs .gpu/ (ignored): cornell_box.npz, bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
+# Needs .gpu/ (ignored): cornell_box.npz (in the format of old_*/ too, for their runs), bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
 # --npz), wheels/ (pytest, if the machine lacks it) and optionally old_*/ (older checkouts' addon/ and
 # benchmarks/). Results go to $OUT.
 set -uo pipefail
