@@ -45,6 +45,7 @@ from addon.kernels.features import features_of  # noqa: E402
 from addon.kernels.renderer import load_kernels  # noqa: E402
 from addon.kernels.validate import sanitize_scene  # noqa: E402
 from benchmarks.exr import read_exr, write_exr  # noqa: E402
+from benchmarks.metrics import rel_mse  # noqa: E402
 from benchmarks.render_cycles_reference import configure_cycles  # noqa: E402
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results")
@@ -54,10 +55,6 @@ MITSUBA_MAX_INSTANCES = 500
 
 def progress(text: str) -> None:
     print(f"[bench {time.strftime('%H:%M:%S')}] {text}", flush=True)
-
-
-def rel_mse(image: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.mean((image - ref) ** 2 / (ref**2 + 0.01)))
 
 
 def open_scene(name: str):

@@ -20,16 +20,12 @@ import os
 import sys
 import time
 
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
-
-
-def rel_mse(x: np.ndarray, ref: np.ndarray) -> float:
-    return float(np.mean((x - ref) ** 2 / (ref**2 + 0.01)))
+from benchmarks.metrics import rel_mse  # noqa: E402
 
 
 def prepared(path: str, size: int) -> Scene:

@@ -41,6 +41,7 @@ import addon.kernels.upload as upload  # noqa: E402
 from addon.kernels import Renderer, render_progressive  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
 from benchmarks.exr import read_rgb  # noqa: E402
+from benchmarks.metrics import rel_mse  # noqa: E402
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results")
 
@@ -93,7 +94,7 @@ def measure(scene, bounces: int, ref: np.ndarray, spp: int, pattern: str, budget
             secs.append(time.perf_counter() - t)
             img = r.film.mean()[::-1, :, :3]
             samples.append(r.film.pixel_samples().mean())
-        errs.append(float(np.mean((img - ref) ** 2 / (ref**2 + 0.01))))
+        errs.append(rel_mse(img, ref))
     e, t = float(np.mean(errs)), float(np.mean(secs))
     return {"rel_mse": e, "seconds": t, "ms_per_sample": 1e3 * t / max(np.mean(samples) - 1, 1),
             "efficiency": 1.0 / (e * t), "mean_spp": float(np.mean(samples))}

@@ -11,12 +11,12 @@ import os
 import sys
 import time
 
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import addon.kernels.features as features  # noqa: E402
 from addon.kernels import Renderer, Scene  # noqa: E402
+from benchmarks.metrics import rel_mse  # noqa: E402
 from benchmarks.render_npz import resized  # noqa: E402
 
 
@@ -43,7 +43,7 @@ def main(argv=None):
     for name, tree in (("tree", True), ("resampling", False)):
         features.tree_lights = saved if tree else (lambda s: False)
         img, sec = render(scene, args.device, args.spp, 1)
-        err = float(np.mean((img - ref) ** 2 / (ref ** 2 + 0.01)))
+        err = rel_mse(img, ref)
         print(f"{name}: relMSE {err:.5g} in {sec:.3f} s ({scene.width * scene.height * args.spp / sec / 1e6:.1f} M "
               f"samples/s), efficiency {1 / (err * sec):.4g}", flush=True)
     features.tree_lights = saved

@@ -76,19 +76,18 @@ def mesh_arrays(mesh):
         mesh.vertices.foreach_get("co", verts)
     corner_vert = mesh.attributes.get(".corner_vert")
     n_corners = len(mesh.loops)
+    corners = None  # the corner (loop) of each triangle corner, where read
+    identity = False  # triangle i's corners are 3i, 3i + 1, 3i + 2
     if corner_vert is not None and corner_vert.domain == "CORNER" and corner_vert.data_type == "INT":
         vertex_of_corner = np.empty(n_corners, np.int32)
         corner_vert.data.foreach_get("value", vertex_of_corner)
-        if n_t == len(mesh.polygons) and n_corners == 3 * n_t:  # every face a triangle
-            corners = np.arange(n_corners, dtype=np.int32)
+        identity = n_t == len(mesh.polygons) and n_corners == 3 * n_t  # every face a triangle
+        if identity:
             idx = vertex_of_corner
         else:
-            corners = np.empty(n_t * 3, np.int32)
-            tris.foreach_get("loops", corners)
+            corners = triangle_corners(tris)
             idx = vertex_of_corner[corners]
     else:
-        corners = np.empty(n_t * 3, np.int32)
-        tris.foreach_get("loops", corners)
         idx = np.empty(n_t * 3, np.int32)
         tris.foreach_get("vertices", idx)
     slots = np.zeros(n_t, np.int32)
@@ -103,7 +102,14 @@ def mesh_arrays(mesh):
             slots = per_face[polygon]
     else:
         tris.foreach_get("material_index", slots)
-    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, corners, idx)
+    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, tris, idx, corners, identity)
+
+
+def triangle_corners(tris) -> np.ndarray:
+    """(T * 3,) int32 the corner (loop) of each corner of the loop triangles ``tris`` (an RNA read per item)."""
+    corners = np.empty(len(tris) * 3, np.int32)
+    tris.foreach_get("loops", corners)
+    return corners
 
 
 def _all_faces_flat(mesh) -> bool:
@@ -115,10 +121,11 @@ def _all_faces_flat(mesh) -> bool:
     return not smooth.any()
 
 
-def mesh_corner_normals(mesh, corners, vertices):
-    """(T, 3, 3) float32 shading normals at the triangle corners ``corners`` (T * 3 loop indices, whose
-    vertices are ``vertices``): smooth shading, sharp edges, custom split normals, as Blender computes them;
-    None when every face is flat. Blender 4.1+ has ``corner_normals``, and says in ``normals_domain`` where the
+def mesh_corner_normals(mesh, tris, vertices, corners=None, identity=False):
+    """(T, 3, 3) float32 shading normals at the corners of the loop triangles ``tris`` (whose T * 3 vertices
+    are ``vertices``, and corners ``corners`` where already read, or 3i, 3i + 1, 3i + 2 where ``identity``;
+    else read here, only if needed): smooth shading, sharp edges, custom split normals, as Blender computes
+    them; None when every face is flat. Blender 4.1+ has ``corner_normals``, and says in ``normals_domain`` where the
     normals vary: per face (all flat), per vertex (smooth, no sharp edge, no custom normal: the vertex normals,
     3.9M corners read as 0.66M vertices, 0.08 s less) or per corner. Before 4.1, ``calc_normals_split`` fills
     ``loops[].normal``."""
@@ -138,6 +145,10 @@ def mesh_corner_normals(mesh, corners, vertices):
     else:
         mesh.calc_normals_split()
         mesh.loops.foreach_get("normal", normals)
+    if identity:
+        return normals.reshape(-1, 3, 3)
+    if corners is None:
+        corners = triangle_corners(tris)
     return normals.reshape(-1, 3)[corners].reshape(-1, 3, 3)
 
 

@@ -12,11 +12,11 @@ true contribution, the lower its variance. (For stratified candidates the expect
 (1/M) sum_j f(x_j) / p(x_j), a stratified estimate, hence unbiased.)
 
 MIS weights keep using the power pmf on both sides (NEE and BSDF hits), so they still sum to one.
+G gives a light below the shading point's horizon HORIZON_WEIGHT of its weight rather than none, so that an
+area light whose centre is below the horizon but part above keeps its support.
 
 With many emitters and no sun, a light tree (light_tree.py) replaces both: it picks by importance at the point
 in one walk down the tree, and its pmf, unlike resampling's, has a closed form that MIS uses on both sides.
-G gives a light below the shading point's horizon HORIZON_WEIGHT of its weight rather than none, so that an
-area light whose centre is below the horizon but part above keeps its support.
 """
 
 from __future__ import annotations

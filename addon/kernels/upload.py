@@ -58,9 +58,13 @@ def mesh_leaf_size(device: str, num_triangles: int) -> int | None:
 
 
 def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
-    """``a`` as a Warp array on ``device``. On the CPU it shares numpy's memory instead of copying it (the
-    uploaded arrays are only read, and the Warp array keeps ``a`` alive): 0.1 s less for 1.6 M triangles."""
-    return wp.array(np.ascontiguousarray(a), dtype=dtype, device=device, copy=False)
+    """``a`` as a Warp array on ``device``; an empty ``a`` becomes one element of zeros (Warp needs at least
+    one per array). On the CPU it shares numpy's memory instead of copying it (the uploaded arrays are only
+    read, and the Warp array keeps ``a`` alive): 0.1 s less for 1.6 M triangles."""
+    a = np.ascontiguousarray(a)
+    if not len(a):
+        a = np.zeros((1,) + a.shape[1:], a.dtype)
+    return wp.array(a, dtype=dtype, device=device, copy=False)
 
 
 def triangle_mesh(points: wp.array, indices: wp.array, device: str) -> wp.Mesh:
@@ -86,10 +90,6 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
     verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)
     flat = tris.reshape(-1) if len(tris) else np.zeros(3, np.int32)
 
-    def arr(a, dtype):
-        a = np.ascontiguousarray(a)
-        return device_array(a if len(a) else np.zeros((1,) + a.shape[1:], a.dtype), dtype, device)
-
     points = device_array(verts, wp.vec3, device)
     indices = device_array(flat, wp.int32, device)
     mesh = triangle_mesh(points, indices, device)
@@ -104,20 +104,20 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
         normals = face_normals(scene.vertices, tris)  # flat here, smooth in the instances
     if normals is None or not len(tris):
         normals = np.zeros((1, 3, 3), np.float32)
-    geo.corner_normals = arr(np.asarray(normals, np.float32).reshape(-1, 3), wp.vec3)
-    geo.triangle_material = arr(scene.triangle_material, wp.int32)
+    geo.corner_normals = device_array(np.asarray(normals, np.float32).reshape(-1, 3), wp.vec3, device)
+    geo.triangle_material = device_array(scene.triangle_material, wp.int32, device)
 
     mats = Materials()
-    mats.albedo = arr(scene.material_albedo, wp.vec3)
-    mats.emission = arr(scene.material_emission, wp.vec3)
+    mats.albedo = device_array(scene.material_albedo, wp.vec3, device)
+    mats.emission = device_array(scene.material_emission, wp.vec3, device)
 
     ls = LightSet()
-    ls.cdf = arr(selection.cdf, wp.float32)
+    ls.cdf = device_array(selection.cdf, wp.float32, device)
     ls.count = selection.count
-    ls.triangles = arr(selection.triangles, wp.int32)
+    ls.triangles = device_array(selection.triangles, wp.int32, device)
     ls.num_triangles = len(selection.triangles)
-    ls.triangle_pmf = arr(selection.triangle_pmf, wp.float32)
-    ls.areas = arr(areas, wp.float32)
+    ls.triangle_pmf = device_array(selection.triangle_pmf, wp.float32, device)
+    ls.areas = device_array(areas, wp.float32, device)
     structs = analytic_structs(scene.lights, selection.analytic_pmf)
     ls.lights = wp.array(structs or [AnalyticLight()], dtype=AnalyticLight, device=device)
     ls.num_lights = len(structs)
@@ -125,18 +125,18 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
     lowers, uppers = light_bounds(scene.lights, meetable)
     bvh = wp.Bvh(wp.array(lowers, dtype=wp.vec3, device=device), wp.array(uppers, dtype=wp.vec3, device=device))
     ls.bvh = bvh.id
-    ls.bvh_lights = arr(meetable, wp.int32)
+    ls.bvh_lights = device_array(meetable, wp.int32, device)
     suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
-    ls.suns = arr(suns, wp.int32)
+    ls.suns = device_array(suns, wp.int32, device)
     ls.num_suns = len(suns)
     geometry, scale = resampling_geometry(selection, scene, areas, sun_disc)
-    ls.entry_geometry = arr(geometry, wp.vec4)
-    ls.entry_scale = arr(scale, wp.float32)
+    ls.entry_geometry = device_array(geometry, wp.vec4, device)
+    ls.entry_scale = device_array(scale, wp.float32, device)
     ls.tree = upload_light_tree(light_tree_of(scene, selection, scale, light_tree), device)
     triangle_entry = np.full(len(tris) if light_tree else 1, -1, np.int32)
     if light_tree:
         triangle_entry[selection.triangles] = np.arange(len(selection.triangles), dtype=np.int32)
-    ls.triangle_entry = arr(triangle_entry, wp.int32)
+    ls.triangle_entry = device_array(triangle_entry, wp.int32, device)
 
     instances, instance_objects = upload_instances(scene, device, smooth)
 
@@ -280,12 +280,6 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
     s = InstanceSet()
     keep: list = []
 
-    def arr(a, dtype, shape_tail=()):
-        a = np.ascontiguousarray(a)
-        if not len(a):
-            a = np.zeros((1,) + shape_tail, a.dtype)
-        return device_array(a, dtype, device)
-
     mesh_ids, lowers, uppers = [], [], []
     for m in range(I.num_meshes):
         v = I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]]
@@ -299,21 +293,22 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
         uppers.append(v.max(axis=0))
     s.count = len(I)
     s.mesh_ids = wp.array(np.array(mesh_ids or [0], np.uint64), dtype=wp.uint64, device=device)
-    s.mesh_triangle_start = arr(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32)
-    s.instance_mesh = arr(I.instance_mesh, wp.int32)
+    s.mesh_triangle_start = device_array(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32, device)
+    s.instance_mesh = device_array(I.instance_mesh, wp.int32, device)
     to_world = I.instance_transform.astype(np.float64)
     to_object = np.linalg.inv(to_world) if len(I) else np.zeros((0, 4, 4))
-    s.to_world = arr(to_world.astype(np.float32), wp.mat44, (4, 4))
-    s.to_object = arr(to_object.astype(np.float32), wp.mat44, (4, 4))
-    s.material_start = arr(I.instance_material_start, wp.int32)
-    s.materials = arr(I.instance_materials, wp.int32)
-    s.triangle_slot = arr(I.triangle_slot, wp.int32)
+    s.to_world = device_array(to_world.astype(np.float32), wp.mat44, device)
+    s.to_object = device_array(to_object.astype(np.float32), wp.mat44, device)
+    s.material_start = device_array(I.instance_material_start, wp.int32, device)
+    s.materials = device_array(I.instance_materials, wp.int32, device)
+    s.triangle_slot = device_array(I.triangle_slot, wp.int32, device)
     normals = I.corner_normals
     if normals is None and smooth and len(I.triangles):
         normals = np.concatenate([face_normals(I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]],
                                                I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]])
                                   for m in range(I.num_meshes)])
-    s.corner_normals = arr(np.zeros((1, 3), np.float32) if normals is None else normals.reshape(-1, 3), wp.vec3)
+    s.corner_normals = device_array(np.zeros((1, 3), np.float32) if normals is None else normals.reshape(-1, 3),
+                                    wp.vec3, device)
     # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
     if len(I):
         lo, hi = np.array(lowers)[I.instance_mesh], np.array(uppers)[I.instance_mesh]
