@@ -5,6 +5,8 @@
 #   benchmarks/device_run.sh bench     speed: the Cornell box against older kernels (.gpu/old_*, same machine, same
 #                                      run) and per sampling pattern, the bench scenes per BVH leaf size
 #   benchmarks/device_run.sh quick     the Cornell box against two older kernels, and rays/s at 1e6 and 1e7 triangles
+#   benchmarks/device_run.sh launch    speed per CUDA launch (threads per block, and blocks per multiprocessor
+#                                      that cap the registers: integrator.CudaLaunch), every bench scene
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
 # Needs .gpu/ (ignored): cornell_box.npz (in the format of old_*/ too, for their runs), bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
@@ -46,6 +48,19 @@ quick)
     --pattern SOBOL_BURLEY RANDOM --json "$OUT/bench.jsonl" | sed 's/^/NEW /'
   python3 benchmarks/scaling.py --device cuda:0 --size 1024 --min-triangles 1000000 --max-triangles 10000000 \
     --json "$OUT/scaling_cuda.json"
+  ;;
+launch)
+  # The same samples (so the same image) with each launch; benchmarks/cuda_resources.py gives the registers
+  # and resident warps of each without a GPU. First the first commit's kernel on the Cornell box in its own
+  # format (.gpu/old_90d0e59/cornell_box.npz, exported by that checkout's render_blend.py), same card.
+  for d in .gpu/old*/; do
+    [ -f "$d/cornell_box.npz" ] && (cd "$d" && python3 benchmarks/render_npz.py cornell_box.npz --device cuda:0 \
+      --samples 256 --size 1024 | sed "s/^/OLD $(basename "$d") /")
+  done
+  for s in .gpu/cornell_box.npz .gpu/bench/{sun_room,many_lights,instanced}.npz .gpu-big/million.npz; do
+    [ -f "$s" ] && python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 \
+      --launch ${LAUNCHES:-256 128 256x2 128x5 128x6} --json "$OUT/launch.jsonl"
+  done
   ;;
 compare)
   # Scenes too large to travel with the others (.gpu-big/*.npz), per BVH leaf size as in bench.

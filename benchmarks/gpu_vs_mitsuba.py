@@ -25,6 +25,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
+from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
 from benchmarks.metrics import rel_mse  # noqa: E402
 
 
@@ -35,16 +36,17 @@ def prepared(path: str, size: int) -> Scene:
     return s
 
 
-def warptrace_render(scene: Scene, spp: int, bounces: int, device: str, seed: int, pattern: str):
+def warptrace_render(scene: Scene, spp: int, bounces: int, device: str, seed: int, pattern: str,
+                     launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
     import warp as wp
 
     t0 = time.perf_counter()
-    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed + 1000, pattern=pattern)
+    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed + 1000, pattern=pattern, cuda_launch=launch)
     r.add_samples(1)
     wp.synchronize_device(device)
     setup = time.perf_counter() - t0
     r.close()
-    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern)
+    r = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern, cuda_launch=launch)
     rays0 = r.film.num_rays()
     t0 = time.perf_counter()
     r.add_samples(spp)
@@ -72,6 +74,8 @@ def main(argv=None) -> None:
     ap.add_argument("--bounces", type=int, default=8)
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--json")
+    ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
+                    help="warptrace's CUDA launches to compare: THREADS or THREADSxMIN_BLOCKS (integrator.CudaLaunch)")
     args = ap.parse_args(argv)
     init_warp()
     try:
@@ -91,10 +95,11 @@ def main(argv=None) -> None:
         ref, ref_s, _, _ = warptrace_render(scene, args.ref_spp, args.bounces, args.device, 99, "SOBOL_BURLEY")
         print(f"[gpu_vs_mitsuba] {name}: reference {args.ref_spp} spp in {ref_s:.1f} s", flush=True)
         for spp in args.spp:
-            for pattern in ("SOBOL_BURLEY", "RANDOM"):
-                img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern)
+            for pattern, launch in [(p, CudaLaunch.parse(c)) for p in ("SOBOL_BURLEY", "RANDOM") for c in args.launch]:
+                img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern, launch)
                 e = rel_mse(img, ref)
-                rows.append({"scene": name, "renderer": f"warptrace {pattern}", "spp": spp, "seconds": secs,
+                rows.append({"scene": name, "renderer": f"warptrace {pattern}", "cuda_launch": str(launch),
+                             "spp": spp, "seconds": secs,
                              "first_render_s": setup, "rel_mse": e, "efficiency": 1 / (e * secs),
                              "msamples_per_s": scene.width * scene.height * spp / secs / 1e6,
                              "grays_per_s": rays / secs / 1e9})

@@ -25,6 +25,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from addon.kernels import Renderer, Scene, describe_device, render_progressive  # noqa: E402
 from addon.kernels import upload  # noqa: E402
 from addon.kernels.device import cuda_devices, init_warp  # noqa: E402
+from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
 
 
 def resized(scene: Scene, size: int | None) -> Scene:
@@ -35,9 +36,9 @@ def resized(scene: Scene, size: int | None) -> Scene:
 
 
 def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0,
-          pattern: str = "SOBOL_BURLEY") -> dict:
+          pattern: str = "SOBOL_BURLEY", launch: CudaLaunch = DEFAULT_CUDA_LAUNCH) -> dict:
     t0 = time.perf_counter()
-    renderer = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern)
+    renderer = Renderer(scene, device=device, max_bounces=bounces, seed=seed, pattern=pattern, cuda_launch=launch)
     t_setup = time.perf_counter() - t0
     with renderer:
         t0 = time.perf_counter()
@@ -52,7 +53,7 @@ def bench(scene: Scene, device: str, samples: int, bounces: int, seed: int = 0,
         rays = renderer.film.num_rays() - rays0
     pixels = scene.width * scene.height
     return {
-        "device": device, "device_name": describe_device(device), "pattern": pattern,
+        "device": device, "device_name": describe_device(device), "pattern": pattern, "cuda_launch": str(launch),
         "width": scene.width, "height": scene.height,
         "triangles": int(scene.num_triangles), "bounces": bounces, "samples": done,
         "setup_s": round(t_setup, 4), "first_pass_s": round(t_first, 4), "render_s": round(seconds, 4),
@@ -74,18 +75,21 @@ def main(argv=None) -> None:
                     help="sampling patterns to compare")
     ap.add_argument("--leaf-size", type=int, nargs="*",
                     help="BVH leaf sizes to compare, for meshes of every size (default: upload.mesh_leaf_size)")
+    ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
+                    help="CUDA launches to compare: THREADS or THREADSxMIN_BLOCKS (integrator.CudaLaunch)")
     args = ap.parse_args(argv)
     init_warp()
     scene = resized(Scene.load_npz(args.npz), args.size)
-    runs = [(d, leaf, p) for d in args.device or ["cpu"] + cuda_devices() for leaf in args.leaf_size or [None]
-            for p in args.pattern]
-    for device, leaf, pattern in runs:
+    runs = [(d, leaf, p, CudaLaunch.parse(c)) for d in args.device or ["cpu"] + cuda_devices()
+            for leaf in args.leaf_size or [None] for p in args.pattern for c in args.launch]
+    for device, leaf, pattern, launch in runs:
         if leaf is not None:
             upload.SMALL_MESH_LEAF_SIZE.update(cpu=leaf, cuda=leaf)
             upload.SMALL_MESH_TRIANGLES = 1 << 62
-        r = bench(scene, device, args.samples, args.bounces, pattern=pattern)
+        r = bench(scene, device, args.samples, args.bounces, pattern=pattern, launch=launch)
         r["leaf_size"] = upload.mesh_leaf_size(device, scene.num_triangles) or 4
-        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {pattern}): "
+        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {pattern}, "
+              f"launch {launch}): "
               f"{r['width']}x{r['height']}, "
               f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "
               f"first pass {r['first_pass_s']:.3f} s, render {r['render_s']:.3f} s = {r['msamples_per_s']:.2f} "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from addon.kernels import Renderer, Scene, render_progressive
-from tests.analytic_scenes import furnace, look_at_camera, uv_sphere
+from tests.analytic_scenes import furnace, look_at_camera, plane_under_point_lights, uv_sphere
 from tests.stats import z_against_exact, z_critical
 
 
@@ -116,3 +116,19 @@ def test_nothing_emits_renders_black_at_once(device):
         assert r.nothing_emits and outcome.samples_done == 1 << 20
         assert np.all(r.film.rgba()[..., :3] == 0) and np.all(r.film.rgba()[..., 3] == 1)
     assert outcome.seconds < 5.0
+
+
+def test_cuda_launch_changes_speed_not_image(device):
+    """A launch that caps the registers (integrator.CudaLaunch: spills to local memory) computes the same
+    arithmetic, so the same image; on the CPU it builds no other kernel."""
+    from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch
+
+    scene, _ = plane_under_point_lights(12, size=16)
+    images = []
+    for launch in (DEFAULT_CUDA_LAUNCH, CudaLaunch(128, 5)):
+        with Renderer(scene, device=device, max_bounces=6, seed=1, cuda_launch=launch) as r:
+            r.add_samples(8)
+            images.append(r.film.sum.numpy().copy())
+            if not r.gpu:
+                assert r.cuda_launch == DEFAULT_CUDA_LAUNCH
+    assert np.allclose(images[0], images[1], rtol=1e-5, atol=1e-6), np.abs(images[0] - images[1]).max()

@@ -12,6 +12,8 @@ and cached by Warp (on disk) and here (in memory).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import warp as wp
 
 from .camera import CameraParams, generate_camera_ray
@@ -209,10 +211,40 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, p
 _kernels: dict = {}
 
 
-def trace_kernel(features: Features):
-    """The integrator kernel specialised for ``features`` (built once per combination)."""
-    if features in _kernels:
-        return _kernels[features]
+@dataclass(frozen=True)
+class CudaLaunch:
+    """How the integrator is launched on a GPU: ``threads`` per block, and ``min_blocks``, the blocks that
+    must fit on one multiprocessor at once. ``min_blocks`` > 0 becomes CUDA's ``__launch_bounds__(threads,
+    min_blocks)``, which caps the registers of a thread at 65536 / (threads x min_blocks) (spilling the rest to
+    local memory); 0 leaves the register count to the compiler. Occupancy, not arithmetic, bounds a path
+    tracer's speed on the GPU: each warp waits on memory in BVH traversal, and more resident warps hide it."""
+
+    threads: int = 256
+    min_blocks: int = 0
+
+    @staticmethod
+    def parse(text: str) -> "CudaLaunch":
+        """``"256"`` (threads) or ``"128x5"`` (threads x min_blocks)."""
+        threads, _, blocks = str(text).partition("x")
+        return CudaLaunch(int(threads), int(blocks or 0))
+
+    def __str__(self) -> str:
+        return f"{self.threads}x{self.min_blocks}" if self.min_blocks else str(self.threads)
+
+    @property
+    def launch_bounds(self) -> tuple[int, int] | None:
+        return (self.threads, self.min_blocks) if self.min_blocks else None
+
+
+DEFAULT_CUDA_LAUNCH = CudaLaunch()
+
+
+def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
+    """The integrator kernel specialised for ``features`` and launched as ``launch`` on a GPU (built once per
+    combination; ``launch`` changes nothing on the CPU)."""
+    key = (features, launch)
+    if key in _kernels:
+        return _kernels[key]
     ORTHO = features.ortho
     DOF = features.dof
     TRANSPARENT = features.transparent
@@ -399,6 +431,7 @@ def trace_kernel(features: Features):
 
     name = "trace_paths_" + ("_".join(k for k, v in vars(features).items() if v) or "base")
     # No backward pass: nothing differentiates the renderer, and it halves the compile time.
-    kernel = wp.kernel(trace_paths, name=name, enable_backward=False, module="unique")
-    _kernels[features] = kernel
+    kernel = wp.kernel(trace_paths, name=name, enable_backward=False, module="unique",
+                       launch_bounds=launch.launch_bounds)
+    _kernels[key] = kernel
     return kernel

@@ -17,7 +17,7 @@ from .device import cpu_threads, init_warp
 from .qmc import sobol_table_array
 from .film import Film
 from .features import Features, features_of
-from .integrator import FilmArrays, trace_kernel
+from .integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch, FilmArrays, trace_kernel
 from .scene import Scene
 from .upload import upload_scene
 from .validate import sanitize_scene
@@ -25,11 +25,11 @@ from .validate import sanitize_scene
 SLICES_PER_THREAD = 4
 
 
-def load_kernels(device: str, features: Features | None = None) -> None:
+def load_kernels(device: str, features: Features | None = None, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH) -> None:
     """Compile the integrator for ``device`` and ``features``, or load it from Warp's kernel cache (seconds the
     first time, milliseconds after), before any thread launches it, so that none waits on another."""
     init_warp()
-    wp.load_module(trace_kernel(features or Features()).module, device=device)
+    wp.load_module(trace_kernel(features or Features(), launch).module, device=device)
 
 
 class Renderer:
@@ -40,7 +40,8 @@ class Renderer:
     budget allocation); a MultiDeviceRenderer lacks it."""
 
     def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
-                 threads: int | None = None, pattern: str = "SOBOL_BURLEY"):
+                 threads: int | None = None, pattern: str = "SOBOL_BURLEY",
+                 cuda_launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
         init_warp()
         self.scene, self.warnings = sanitize_scene(scene)
         self.device = device
@@ -48,7 +49,8 @@ class Renderer:
         self.seed = int(seed)
         self.gpu = wp.get_device(device).is_cuda
         self.features = features_of(self.scene, pattern)
-        self.kernel = trace_kernel(self.features)
+        self.cuda_launch = cuda_launch if self.gpu else DEFAULT_CUDA_LAUNCH  # no other kernel to build on a CPU
+        self.kernel = trace_kernel(self.features, cuda_launch)
         self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights)
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
@@ -69,7 +71,7 @@ class Renderer:
         self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
         self._zero_base = None  # made on the first chunk with explicit sample indices (multi-device)
-        load_kernels(device, self.features)
+        load_kernels(device, self.features, cuda_launch)
 
     def set_active(self, mask: np.ndarray) -> None:
         """Only the pixels where ``mask`` (H, W, row 0 at the bottom) is true take further samples."""
@@ -92,6 +94,7 @@ class Renderer:
                     wp.vec4i(*self.region), self._active, pixel_offset, base, first_sample, num_samples,
                     self.seed, self.max_bounces, self._film_arrays, self._sobol],
             device=self.device,
+            block_dim=self.cuda_launch.threads if self.gpu else None,
         )
 
     def add_samples(self, count: int, first: int | None = None) -> None:
