@@ -17,7 +17,6 @@ import argparse
 import os
 import struct
 import sys
-import tempfile
 
 import warp as wp
 
@@ -82,17 +81,15 @@ def resident_warps(registers: int, threads: int) -> int:
 
 def kernel_resources(features, launch: CudaLaunch, arch: int = 90) -> dict:
     """Registers, frame and resident warps of the integrator for ``features`` launched as ``launch``."""
-    kernel = trace_kernel(features, launch)
-    with tempfile.TemporaryDirectory() as d:
-        path = compile_cubin(kernel.module, arch, d)
-        found = [v for k, v in cubin_kernels(path).items() if k.endswith("_cuda_kernel_forward")]
-    r = found[0]
+    path = compile_cubin(trace_kernel(features, launch).module, arch)
+    r = next(v for k, v in cubin_kernels(path).items() if k.endswith("_cuda_kernel_forward"))
     return {**r, "warps_per_sm": resident_warps(r["registers"], launch.threads)}
 
 
-def compile_cubin(module, arch: int, directory: str) -> str:
-    """Compile ``module`` to a cubin for compute capability ``arch`` / 10 with NVRTC (no GPU needed)."""
-    return str(wp.compile_aot_module(module, device=None, arch=arch, module_dir=directory, use_ptx=False)[0])
+def compile_cubin(module, arch: int) -> str:
+    """A cubin of ``module`` for compute capability ``arch`` / 10, compiled by NVRTC (no GPU needed) into Warp's
+    kernel cache, where a second call finds it."""
+    return str(wp.compile_aot_module(module, device=None, arch=arch, use_ptx=False)[0])
 
 
 def main(argv=None) -> None:

@@ -1,0 +1,34 @@
+"""The integrator's CUDA code compiles, on machines without a GPU too: Warp's NVRTC builds a cubin for sm_90
+(H100/H200) with no driver, so a kernel change that breaks only the CUDA build fails here, not first on the
+device. The launch bounds reach the compiler: the register count fits the resident warps they promise."""
+
+from __future__ import annotations
+
+import pytest
+
+from addon.kernels.device import init_warp
+from addon.kernels.features import Features
+from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch
+from benchmarks.cuda_resources import kernel_resources, resident_warps
+
+# Two kernels that between them switch on every feature (the light-choice strategies exclude each other).
+FEATURE_SETS = {
+    "camera_and_resampling": Features(dof=True, transparent=True, smooth_normals=True, analytic_lights=True,
+                                      hittable_lights=True, suns=True, instances=True, resample_lights=True),
+    "ortho_tree_split_random": Features(ortho=True, analytic_lights=True, hittable_lights=True, tree_lights=True,
+                                        split_lights=True, random_pattern=True),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FEATURE_SETS))
+def test_cuda_kernel_compiles_and_fits_its_launch(name):
+    init_warp()
+    capped = CudaLaunch(DEFAULT_CUDA_LAUNCH.threads, max(DEFAULT_CUDA_LAUNCH.min_blocks, 2))
+    for launch in (DEFAULT_CUDA_LAUNCH, capped):
+        r = kernel_resources(FEATURE_SETS[name], launch)
+        print(f"MEASURED {name} launch {launch}: {r['registers']} registers, frame {r['frame_bytes']} bytes, "
+              f"{r['warps_per_sm']} warps per multiprocessor")
+        assert 0 < r["registers"] <= 255
+        if launch.min_blocks:
+            assert r["warps_per_sm"] >= launch.min_blocks * launch.threads // 32, r
+    assert resident_warps(128, 256) == 16 and resident_warps(161, 256) == 8 and resident_warps(161, 128) == 12
