@@ -98,21 +98,42 @@ def plane_hits(cam: Camera, size: int) -> np.ndarray:
     return m[:3, 3] + t[..., None] * d
 
 
-def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24) -> tuple[Scene, np.ndarray]:
+SUN_DIRECTIONS = np.array([[0.3, 0.2, -1.0], [-0.5, 0.4, -0.8]]) / np.linalg.norm([[0.3, 0.2, -1.0],
+                                                                                   [-0.5, 0.4, -0.8]], axis=1)[:, None]
+SUN_HALF_ANGLES = np.array([0.0, 0.1])
+
+
+def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24,
+                             suns: int = 0) -> tuple[Scene, np.ndarray]:
     """The plane of ``plane_under_light`` under ``count`` point lights of radius 0 at heights 0.6 to 1.5 and
-    different colours; exact image ρ/π Σ I cos θ / d² (direct light only)."""
+    different colours, and up to two suns (``SUN_DIRECTIONS``: one of angle 0, one of half-angle 0.1 rad, whose
+    disk is wholly above the horizon); exact image ρ/π (Σ I cos θ / d² + Σ E cos θ_sun), a sun's irradiance
+    E = π L sin² α (Lambert's formula for a spherical cap above the horizon; L for a sun of angle 0),
+    direct light only."""
     rng = np.random.default_rng(count)
     pos = np.c_[rng.uniform(-2, 2, count), rng.uniform(-4, 0, count), rng.uniform(0.6, 1.5, count)]
     intensity = rng.uniform(0.2, 2.0, (count, 3))
-    lights = Lights(kind=np.zeros(count, np.int32), flags=np.full(count, 7, np.int32),
+    kind = np.zeros(count, np.int32)
+    direction = np.tile([0, 0, -1.0], (count, 1))
+    omc = np.zeros(count)
+    if suns:
+        pos = np.r_[pos, np.zeros((suns, 3))]
+        sun_radiance = np.array([[0.4, 0.3, 0.2], [30.0, 40.0, 50.0]])[:suns]
+        intensity = np.r_[intensity, sun_radiance]
+        kind = np.r_[kind, np.full(suns, 2, np.int32)]
+        direction = np.r_[direction, SUN_DIRECTIONS[:suns]]
+        omc = np.r_[omc, 1.0 - np.cos(SUN_HALF_ANGLES[:suns])]
+    total = count
+    count = len(kind)
+    lights = Lights(kind=kind, flags=np.full(count, 7, np.int32),
                     soft_falloff=np.zeros(count, np.int32), position=pos.astype(np.float32),
-                    direction=np.tile([0, 0, -1.0], (count, 1)).astype(np.float32),
+                    direction=direction.astype(np.float32),
                     axis_u=np.zeros((count, 3), np.float32), axis_v=np.zeros((count, 3), np.float32),
                     spot_rows=np.tile(np.eye(3), (count, 1, 1)).astype(np.float32),
                     radiance=intensity.astype(np.float32), radius=np.zeros(count, np.float32),
-                    cos_half=np.ones(count, np.float32), one_minus_cos_half=np.zeros(count, np.float32),
+                    cos_half=(1.0 - omc).astype(np.float32), one_minus_cos_half=omc.astype(np.float32),
                     spot_smooth=np.zeros(count, np.float32), area=np.zeros(count, np.float32),
-                    names=[f"Point.{i}" for i in range(count)])
+                    names=[f"Point.{i}" for i in range(total)] + [f"Sun.{i}" for i in range(count - total)])
     cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
     scene = Scene(width=size, height=size, camera=cam,
                   vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
@@ -120,10 +141,13 @@ def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24) ->
                   material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
     hit = plane_hits(cam, size).reshape(-1, 3).astype(np.float64)
     e = np.zeros((len(hit), 3))
-    for i in range(count):
+    for i in range(total):
         to = pos[i] - hit
         d2 = np.sum(to * to, axis=1)
         e += (intensity[i] * (to[:, 2] / np.sqrt(d2) / d2)[:, None])
+    for j in range(count - total):
+        a = SUN_HALF_ANGLES[j]
+        e += intensity[total + j] * (np.pi * np.sin(a) ** 2 if a > 0 else 1.0) * -SUN_DIRECTIONS[j, 2]
     k = PIXEL_POINTS
     return scene, (albedo / np.pi) * e.reshape(size, k, size, k, 3).mean(axis=(1, 3))
 

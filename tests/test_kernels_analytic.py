@@ -32,23 +32,26 @@ def test_emitter_over_a_plane(device, light):
 
 
 @pytest.mark.parametrize("pattern", ["SOBOL_BURLEY", "RANDOM"])
-@pytest.mark.parametrize("count", [3, SPLIT_MAX_LIGHTS + 4])
-def test_point_lights_over_a_plane(device, pattern, count):
-    """Direct light of several coloured point lights, ρ/π Σ I cos θ / d², per region: with few lights each is
-    sampled at every vertex (split), with more one is picked by the light tree; both sampling patterns.
+@pytest.mark.parametrize("count, suns", [(3, 0), (SPLIT_MAX_LIGHTS + 4, 0), (SPLIT_MAX_LIGHTS + 4, 2)])
+def test_point_lights_over_a_plane(device, pattern, count, suns):
+    """Direct light of several coloured point lights (and suns), ρ/π (Σ I cos θ / d² + Σ E cos θ_sun), per
+    region: with few lights each is sampled at every vertex (split), with more one is picked by the light tree
+    (the suns beside its root; the sun with a disk is also met by BSDF rays, weighed by MIS with the tree's
+    pmf); both sampling patterns.
 
     The z-scores use the film's per-sample variance, which for Sobol samples overstates the variance of the
     mean (they converge faster than independent ones): the test stays a test of bias, only more lenient."""
-    scene, expected = plane_under_point_lights(count)
+    scene, expected = plane_under_point_lights(count, suns=suns)
     assert features_of(scene).split_lights == (count <= SPLIT_MAX_LIGHTS)
     assert features_of(scene).tree_lights == (count > SPLIT_MAX_LIGHTS)
+    assert features_of(scene).suns == (suns > 1)
     with Renderer(scene, device=device, max_bounces=1, seed=4, pattern=pattern) as r:
         render_progressive(r, samples=32)
         mean, var = r.film.mean(), r.film.variance_of_mean()
     z = z_regions_against_exact(mean, var, expected)
-    crit = z_critical(8 * len(z) * 3)  # 2 patterns x 2 counts x 2 devices at most, per region and channel
+    crit = z_critical(12 * len(z) * 3)  # 2 patterns x 3 light sets x 2 devices at most, per region and channel
     worst = max(np.abs(v).max() for v in z.values())
-    print(f"\nMEASURED {count} point lights, {pattern}, on {device}: image "
+    print(f"\nMEASURED {count} point lights, {suns} suns, {pattern}, on {device}: image "
           f"{(mean.mean() / expected.mean() - 1) * 100:+.3f} % vs exact, max region |z| {worst:.2f}")
     assert worst < crit
 

@@ -42,24 +42,38 @@ def entry_pmfs(tree: LightTree, p: wp.vec3, n: wp.vec3, out: wp.array(dtype=floa
     out[e] = pmf_light_tree(tree, p, n, e)
 
 
-def random_lights(count: int, seed: int):
+def random_lights(count: int, seed: int, suns: int = 0):
     """Boxes of assorted sizes over a 10 m square, 0.5 to 3 m up, of intensities over four decades, and a few
-    of intensity 0 (left out of the tree)."""
+    of intensity 0 (left out of the tree); then ``suns`` distant emitters in random directions (some below
+    the horizon of an upward normal), of half-angles up to 0.3 rad. Returns lowers, uppers, Φ, directions
+    (NaN for the boxes), half-angle cosines."""
     rng = np.random.default_rng(seed)
     centre = np.c_[rng.uniform(-5, 5, (count, 2)), rng.uniform(0.5, 3.0, count)]
     half = rng.uniform(0.0, 0.3, (count, 3)) * (rng.random((count, 1)) < 0.7)
-    phi = 10 ** rng.uniform(-2, 2, count)
+    phi = 10 ** rng.uniform(-2, 2, count + suns)
     phi[rng.choice(count, 3, replace=False)] = 0.0
-    return centre - half, centre + half, phi
+    d = rng.normal(size=(suns, 3))
+    if suns >= 2:
+        d[:2] = [(0.3, 0.1, -1.0), (0.2, -0.4, 1.0)]  # one below an upward normal's horizon, one above
+    directions = np.r_[np.full((count, 3), np.nan), d / np.linalg.norm(d, axis=1, keepdims=True)]
+    cos_half = np.r_[np.ones(count), np.cos(rng.uniform(0, 0.3, suns))]
+    lo = np.r_[centre - half, np.zeros((suns, 3))]
+    return lo, np.r_[centre + half, np.zeros((suns, 3))], phi, directions, cos_half
 
 
-@pytest.mark.parametrize("count", [TREE_MIN_ENTRIES, 37, 500])
-def test_tree_sampling_matches_its_pmf(device, count):
+CASES = [(TREE_MIN_ENTRIES, 0), (37, 0), (500, 0), (37, 3), (3, 4)]
+
+
+@pytest.mark.parametrize("count, suns", CASES)
+def test_tree_sampling_matches_its_pmf(device, count, suns):
+    """(3, 4): every box has Φ 0, only the suns are left."""
     init_warp()
-    lo, hi, phi = random_lights(count, seed=count)
-    arrays = build_light_tree(lo, hi, phi)
+    lo, hi, phi, directions, cos_half = random_lights(count, seed=count + suns, suns=suns)
+    arrays = build_light_tree(lo, hi, phi, directions, cos_half)
     assert np.all(arrays.entry_leaf[phi == 0] == -1)
+    assert np.array_equal(arrays.entry_leaf[count:], -2 - np.arange(suns))
     tree = upload_light_tree(arrays, device)
+    count += suns
     points = [((0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),  # below them all, facing up: every emitter can reach it
               ((4.0, -4.0, 1.5), (-0.6, 0.6, 0.5)),  # among them, tilted
               ((0.0, 0.0, 2.0), (0.0, 0.0, 1.0))]  # halfway up: the lower ones are below its horizon
@@ -74,13 +88,20 @@ def test_tree_sampling_matches_its_pmf(device, count):
         wp.launch(draw_entries, N_SAMPLES, inputs=[tree, p_, n_, 17 + k, out, diff], device=device)
         drawn = out.numpy()
         assert np.all(pmf[phi == 0] == 0) and not np.any(np.isin(drawn, np.flatnonzero(phi == 0)))
-        # An emitter whose bounding sphere lies wholly below the point's horizon cannot light it: never picked.
-        leaf = arrays.entry_leaf[phi > 0]
+        # An emitter whose bounding sphere lies wholly below the point's horizon cannot light it, nor a sun
+        # whose whole disk is below it: never picked.
+        local = np.flatnonzero((phi > 0) & ~np.isfinite(directions[:, 0]))
+        leaf = arrays.entry_leaf[local]
         centre = 0.5 * (arrays.lower[leaf] + arrays.upper[leaf])
         below = (centre - np.asarray(p)) @ n < -arrays.radius[leaf] - 1e-4
-        assert np.all(pmf[phi > 0][below] == 0)
-        if k == 2:
+        assert np.all(pmf[local][below] == 0)
+        far = np.flatnonzero(np.isfinite(directions[:, 0]))
+        far_below = directions[far] @ n < -np.sin(np.arccos(cos_half[far])) - 1e-4
+        assert np.all(pmf[far][far_below] == 0)
+        if k == 2 and len(local):
             assert below.any()
+        if k == 0 and len(far):
+            assert far_below.any() and not far_below.all()
         if k == 0:
             assert abs(pmf.sum() - 1) < 1e-5, pmf.sum()
         assert np.abs(diff.numpy()[drawn >= 0]).max() <= 1e-5 * pmf.max()
@@ -89,18 +110,18 @@ def test_tree_sampling_matches_its_pmf(device, count):
         expected = N_SAMPLES * np.append(pmf, max(none, 0.0))
         keep = expected > 0
         assert observed[~keep].sum() == 0, "an entry of pmf 0 was drawn"
-        passed, p_value, text = chi2_test(observed[keep], expected[keep], 3 * POINTS * 2)
+        passed, p_value, text = chi2_test(observed[keep], expected[keep], len(CASES) * POINTS * 2)
         print(f"\nMEASURED χ² light tree, {count} entries, point {k}, on {device}: {text}")
         assert passed, text
 
 
-def test_features_choose_the_tree_for_many_lights_without_a_sun():
+def test_features_choose_the_tree_for_many_lights():
     few, _ = plane_under_point_lights(TREE_MIN_ENTRIES - 1)
     many, _ = plane_under_point_lights(12)
     assert not features_of(few).tree_lights
     f = features_of(many)
     assert f.tree_lights and not f.resample_lights
-    # A sun among the entries has no position: resampling picks instead.
+    # A sun among the entries stands beside the tree's root.
     many.lights.kind[0] = LIGHT_KINDS["SUN"]
     f = features_of(many)
-    assert not f.tree_lights and f.resample_lights
+    assert f.tree_lights and not f.resample_lights

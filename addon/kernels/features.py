@@ -29,8 +29,8 @@ class Features:
     """Many emitters to choose from: next-event estimation resamples candidates by distance and angle
     (light_choice.py) instead of picking by power alone."""
     tree_lights: bool = False
-    """Many emitters and no sun among them: next-event estimation picks one by a light tree (light_tree.py)
-    instead (resample_lights is then off)."""
+    """Many emitters: next-event estimation picks one by a light tree (light_tree.py) instead (resample_lights
+    is then off)."""
     random_pattern: bool = False
     """Independent random numbers instead of the Owen-scrambled Sobol sequence (the "Random" pattern)."""
     split_lights: bool = False
@@ -63,10 +63,8 @@ TREE_MIN_ENTRIES = 5
 
 
 def tree_lights(scene: Scene) -> bool:
-    """Enough entries for the tree, and no sun among them: a sun has no position to bound (it is an entry
-    only when the light objects are not split)."""
-    sun_entries = not splits_lights(scene) and bool(np.any(scene.lights.kind == LIGHT_KINDS["SUN"]))
-    return light_entries(scene) >= TREE_MIN_ENTRIES and not sun_entries
+    """Enough entries for the tree (suns among them stand beside its root, light_tree.py)."""
+    return light_entries(scene) >= TREE_MIN_ENTRIES
 
 
 def resamples_lights(scene: Scene) -> bool:

@@ -120,8 +120,10 @@ def add_light_hits(lights: LightSet, origin: wp.vec3, direction: wp.vec3, t_end:
 
 
 @wp.func
-def add_sun_pickup(lights: LightSet, direction: wp.vec3, camera_ray: bool, bsdf_pdf: float) -> wp.vec3:
-    """Radiance of the suns whose disk a ray leaving the scene looks into."""
+def add_sun_pickup(lights: LightSet, direction: wp.vec3, camera_ray: bool, bsdf_pdf: float, prev_p: wp.vec3,
+                   prev_ns: wp.vec3, tree: bool) -> wp.vec3:
+    """Radiance of the suns whose disk a ray leaving the scene looks into; a BSDF ray left the vertex (prev_p,
+    prev_ns), where ``tree`` (compile-time constant) says the light tree picked lights."""
     total = wp.vec3(0.0)
     for k in range(lights.num_suns):
         light = lights.lights[lights.suns[k]]
@@ -130,7 +132,10 @@ def add_sun_pickup(lights: LightSet, direction: wp.vec3, camera_ray: bool, bsdf_
                 if (light.flags & VISIBLE_CAMERA) != 0:
                     total += light.radiance
             elif (light.flags & HITTABLE) != 0 and (light.flags & VISIBLE_DIFFUSE) != 0:
-                w = power_heuristic(bsdf_pdf, light.pmf * pdf_uniform_cone(light.one_minus_cos_half))
+                pmf = light.pmf
+                if tree:
+                    pmf = pmf_light_tree(lights.tree, prev_p, prev_ns, lights.num_triangles + lights.suns[k])
+                w = power_heuristic(bsdf_pdf, pmf * pdf_uniform_cone(light.one_minus_cos_half))
                 total += w * light.radiance
     return total
 
@@ -322,7 +327,9 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
                     # The uniform world is not light-sampled: cosine sampling finds it with full weight.
                     radiance += wp.cw_mul(throughput, world)
                     if wp.static(SUNS):
-                        radiance += wp.cw_mul(throughput, add_sun_pickup(lights, direction, bounce == 0, bsdf_pdf))
+                        radiance += wp.cw_mul(throughput, add_sun_pickup(lights, direction, bounce == 0, bsdf_pdf,
+                                                                             prev_p, prev_ns,
+                                                                             wp.static(TREE and not SPLIT)))
                     break
 
                 face = hit.face

@@ -2,7 +2,7 @@
 shading point, in O(log n) (Conty Estevez and Kulla, "Importance Sampling of Many Lights with Adaptive Tree
 Splitting", HPG 2018; Cycles samples its lights the same way since 3.5).
 
-The emitters of the light distribution (emissive triangles and light objects, no suns) are the leaves of a
+The emitters of the light distribution (emissive triangles and light objects but suns) are the leaves of a
 binary tree. Each node bounds its emitters by a box (and the sphere about the box's centre through its corners)
 and carries their summed intensity Φ (power times the irradiance per unit power at unit distance,
 upload.resampling_geometry, so that a triangle and a point light of the same effect weigh the same). Sampling
@@ -21,7 +21,13 @@ tangent plane, where none of its emitters can light p: so the estimate stays unb
 contribute keeps a probability above 0). The emitter side's orientation is not bounded (emission is
 two-sided; one-sided area lights are over-estimated, never under).
 
-The pmf of the leaf is the product of the branch probabilities; ``pmf_light_tree`` recomputes it bottom-up for
+Distant emitters (suns) have a direction but no position to bound, so they are not leaves: they stand beside
+the root, as in Cycles. The first choice is between the local emitters, of importance I(root), and each sun,
+of importance Φ cos⁺(θ_i - θ_u), Φ its irradiance and θ_u its half-angle; both are irradiances, in the same
+units. A sun below the horizon of p (its whole disk) is never picked.
+
+The pmf of the leaf is the product of the branch probabilities (times the local emitters' share of the first
+choice where there are suns); ``pmf_light_tree`` recomputes it bottom-up for
 the point a BSDF ray came from, so that MIS weighs hits of emitters with the very density next-event estimation
 used. The tree is built on the host by whole-array numpy: leaves in Morton order of their centres, paired with
 their neighbours level by level (a node left over at an odd level moves up unpaired), so a subtree covers a
@@ -55,8 +61,20 @@ class LightTreeArrays:
     parent: np.ndarray
     """(N,) int32 (-1 at the root)."""
     entry_leaf: np.ndarray
-    """(E,) int32 the leaf of each entry of the distribution (-1: not in the tree)."""
+    """(E,) int32 the leaf of each entry of the distribution; -1: never sampled; -2 - k: distant emitter k."""
     root: int
+    distant: np.ndarray = None
+    """(K, 4) float32 the distant emitters (suns): unit direction towards each, and its Φ (irradiance)."""
+    distant_cone: np.ndarray = None
+    """(K, 2) float32 cosine and sine of each distant emitter's half-angle (1, 0 for a sun of angle 0)."""
+    distant_entry: np.ndarray = None
+    """(K,) int32 the entry of each distant emitter."""
+
+    def __post_init__(self):
+        if self.distant is None:
+            self.distant = np.zeros((0, 4), np.float32)
+            self.distant_cone = np.zeros((0, 2), np.float32)
+            self.distant_entry = np.zeros(0, np.int32)
 
 
 def morton_codes(points: np.ndarray) -> np.ndarray:
@@ -71,16 +89,28 @@ def morton_codes(points: np.ndarray) -> np.ndarray:
     return code
 
 
-def build_light_tree(lowers: np.ndarray, uppers: np.ndarray, intensity: np.ndarray) -> LightTreeArrays:
+def build_light_tree(lowers: np.ndarray, uppers: np.ndarray, intensity: np.ndarray,
+                     directions: np.ndarray | None = None, cos_half: np.ndarray | None = None) -> LightTreeArrays:
     """The tree over entries with boxes (E, 3) ``lowers``/``uppers`` and Φ ``intensity`` (E,); entries of
-    Φ <= 0 are left out (never sampled, pmf 0)."""
+    Φ <= 0 are left out (never sampled, pmf 0). Entries with a finite row of ``directions`` (E, 3), the unit
+    direction towards them, are distant emitters (suns, of half-angle cosine ``cos_half``): they have no box,
+    and they stand beside the tree's root (see the module's docstring)."""
     intensity = np.asarray(intensity, np.float64)
-    entries = np.flatnonzero(intensity > 0)
     entry_leaf = np.full(len(intensity), -1, np.int32)
+    far = np.zeros(len(intensity), bool) if directions is None else np.isfinite(directions).all(axis=1)
+    distant = np.flatnonzero(far & (intensity > 0))
+    entry_leaf[distant] = -2 - np.arange(len(distant), dtype=np.int32)
+    far_arrays = {}
+    if len(distant):
+        c = np.clip(np.asarray(cos_half, np.float64)[distant], -1.0, 1.0)
+        far_arrays = dict(distant=np.c_[directions[distant], intensity[distant]].astype(np.float32),
+                          distant_cone=np.c_[c, np.sqrt(1.0 - c * c)].astype(np.float32),
+                          distant_entry=distant.astype(np.int32))
+    entries = np.flatnonzero(~far & (intensity > 0))
     if len(entries) == 0:
         return LightTreeArrays(np.zeros((1, 3), np.float32), np.zeros((1, 3), np.float32), np.zeros(1, np.float32),
                                np.zeros(1, np.float32),
-                               np.array([[-1, -1]], np.int32), np.array([-1], np.int32), entry_leaf, 0)
+                               np.array([[-1, -1]], np.int32), np.array([-1], np.int32), entry_leaf, 0, **far_arrays)
     lo = np.asarray(lowers, np.float64)[entries]
     hi = np.asarray(uppers, np.float64)[entries]
     order = np.argsort(morton_codes(0.5 * (lo + hi)), kind="stable")
@@ -114,7 +144,7 @@ def build_light_tree(lowers: np.ndarray, uppers: np.ndarray, intensity: np.ndarr
     lower = np.nextafter(node_lo.astype(np.float32), np.float32(-np.inf))
     upper = np.nextafter(node_hi.astype(np.float32), np.float32(np.inf))
     return LightTreeArrays(lower, upper, radius.astype(np.float32), node_phi.astype(np.float32), children, parent,
-                           entry_leaf, int(level[0]))
+                           entry_leaf, int(level[0]), **far_arrays)
 
 
 NEAR_FLOOR = wp.constant(0.01)
@@ -131,6 +161,10 @@ class LightTree:
     parent: wp.array(dtype=wp.int32)
     entry_leaf: wp.array(dtype=wp.int32)
     root: int
+    distant: wp.array(dtype=wp.vec4)
+    distant_cone: wp.array(dtype=wp.vec2)
+    distant_entry: wp.array(dtype=wp.int32)
+    num_distant: int
 
 
 @wp.struct
@@ -138,6 +172,15 @@ class TreePick:
     entry: int
     """Index into the light distribution, -1 when no emitter can light the point."""
     pmf: float
+
+
+@wp.func
+def cos_bound(cos_i: float, cos_u: float, sin_u: float) -> float:
+    """cos⁺(θ_i - θ_u): the largest cosine with the normal of a direction within θ_u of one at θ_i from it (1
+    where θ_i <= θ_u). cos(θ_i - θ_u) = cos θ_i cos θ_u + sin θ_i sin θ_u."""
+    if cos_i >= cos_u:
+        return 1.0
+    return wp.max(cos_i * cos_u + wp.sqrt(wp.max(1.0 - cos_i * cos_i, 0.0)) * sin_u, 0.0)
 
 
 @wp.func
@@ -156,12 +199,9 @@ def node_importance(tree: LightTree, node: int, p: wp.vec3, n: wp.vec3) -> float
         inv_d = 1.0 / wp.sqrt(d2)
         cos_i = wp.dot(n, to) * inv_d
         sin_u2 = r2 / d2
-        cos_u = wp.sqrt(1.0 - sin_u2)
-        if cos_i < cos_u:  # the centre is outside the cone of directions that reach the sphere's edge
-            # cos(θ_i - θ_u) = cos θ_i cos θ_u + sin θ_i sin θ_u
-            cos_b = cos_i * cos_u + wp.sqrt(wp.max(1.0 - cos_i * cos_i, 0.0)) * wp.sqrt(sin_u2)
-            if cos_b <= 0.0:
-                return 0.0
+        cos_b = cos_bound(cos_i, wp.sqrt(1.0 - sin_u2), wp.sqrt(sin_u2))
+        if cos_b <= 0.0:
+            return 0.0
     # 1/d² between its bounds over the box: nearest point (floored) and farthest corner, averaged.
     near = wp.vec3(wp.clamp(p[0], lo[0], hi[0]), wp.clamp(p[1], lo[1], hi[1]), wp.clamp(p[2], lo[2], hi[2])) - p
     far = wp.vec3(wp.max(p[0] - lo[0], hi[0] - p[0]), wp.max(p[1] - lo[1], hi[1] - p[1]),
@@ -172,14 +212,56 @@ def node_importance(tree: LightTree, node: int, p: wp.vec3, n: wp.vec3) -> float
 
 
 @wp.func
+def distant_importance(tree: LightTree, k: int, n: wp.vec3) -> float:
+    """I = Φ cos⁺(θ_i - θ_u) of distant emitter k: its irradiance on a surface of normal n, at most."""
+    d = tree.distant[k]
+    cone = tree.distant_cone[k]
+    return d[3] * cos_bound(wp.dot(n, wp.vec3(d[0], d[1], d[2])), cone[0], cone[1])
+
+
+@wp.func
+def local_share(tree: LightTree, p: wp.vec3, n: wp.vec3) -> wp.vec2:
+    """(importance of the tree's root, that plus every distant emitter's): the first choice, between the
+    local emitters and each distant one, is in proportion to these."""
+    local = float(0.0)
+    if tree.lower[tree.root][3] > 0.0:
+        local = node_importance(tree, tree.root, p, n)
+    total = local
+    for k in range(tree.num_distant):
+        total += distant_importance(tree, k, n)
+    return wp.vec2(local, total)
+
+
+@wp.func
 def sample_light_tree(tree: LightTree, p: wp.vec3, n: wp.vec3, u: float) -> TreePick:
-    """One entry, root to leaf, each branch taken with probability proportional to its importance; ``u`` is
-    rescaled after each choice so that it stays uniform for the next."""
+    """One entry: first the local emitters or one distant emitter, by importance; then, for the local ones,
+    root to leaf, each branch taken with probability proportional to its importance. ``u`` is rescaled after
+    each choice so that it stays uniform for the next."""
     pick = TreePick()
     pick.entry = -1
     pick.pmf = 0.0
-    node = tree.root
     pmf = float(1.0)
+    if tree.num_distant > 0:
+        share = local_share(tree, p, n)
+        if share[1] <= 0.0:
+            return pick
+        x = u * share[1]
+        if x >= share[0]:
+            # A distant emitter: the one whose interval of importance x falls in (the last one of importance
+            # above 0 where rounding carries x past the end).
+            x = x - share[0]
+            for k in range(tree.num_distant):
+                w = distant_importance(tree, k, n)
+                if w > 0.0:
+                    pick.entry = tree.distant_entry[k]
+                    pick.pmf = w / share[1]
+                    if x < w:
+                        return pick
+                    x = x - w
+            return pick
+        pmf = share[0] / share[1]
+        u = wp.min(x / share[0], 0.99999994)
+    node = tree.root
     ch = tree.children[node]
     while ch[0] >= 0:
         a = node_importance(tree, ch[0], p, n)
@@ -210,9 +292,16 @@ def pmf_light_tree(tree: LightTree, p: wp.vec3, n: wp.vec3, entry: int) -> float
     if entry < 0:
         return 0.0
     node = tree.entry_leaf[entry]
-    if node < 0:
+    if node == -1:
         return 0.0
     pmf = float(1.0)
+    if tree.num_distant > 0:
+        share = local_share(tree, p, n)
+        if share[1] <= 0.0:
+            return 0.0
+        if node < -1:
+            return distant_importance(tree, -2 - node, n) / share[1]
+        pmf = share[0] / share[1]
     while node != tree.root:
         up = tree.parent[node]
         ch = tree.children[up]
@@ -235,4 +324,10 @@ def upload_light_tree(arrays: LightTreeArrays, device: str) -> LightTree:
     leaf = arrays.entry_leaf if len(arrays.entry_leaf) else np.full(1, -1, np.int32)
     t.entry_leaf = wp.array(leaf, dtype=wp.int32, device=device)
     t.root = arrays.root
+    k = len(arrays.distant_entry)
+    t.distant = wp.array(arrays.distant if k else np.zeros((1, 4), np.float32), dtype=wp.vec4, device=device)
+    t.distant_cone = wp.array(arrays.distant_cone if k else np.zeros((1, 2), np.float32), dtype=wp.vec2,
+                              device=device)
+    t.distant_entry = wp.array(arrays.distant_entry if k else np.zeros(1, np.int32), dtype=wp.int32, device=device)
+    t.num_distant = k
     return t

@@ -224,19 +224,27 @@ def resampling_geometry(selection: LightSelection, scene: Scene, areas: np.ndarr
 
 def light_tree_of(scene: Scene, selection: LightSelection, scale: np.ndarray, use_tree: bool) -> LightTreeArrays:
     """The light tree over the entries of ``selection``: emissive triangles bounded by their boxes, light
-    objects by ``light_bounds``, each weighing its pmf times ``scale`` (resampling_geometry: irradiance per
-    unit power). A one-node placeholder where the scene does not use it."""
+    objects by ``light_bounds``, suns as distant emitters, each weighing its pmf times ``|scale|``
+    (resampling_geometry: irradiance per unit power). A one-node placeholder where the scene does not use it."""
     if not use_tree or selection.count == 0:
         return build_light_tree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     v = scene.vertices[scene.triangles[selection.triangles]].astype(np.float64)
     lowers, uppers = [v.min(axis=1)], [v.max(axis=1)]
     pmf = [selection.triangle_pmf[selection.triangles].astype(np.float64)]
-    if not selection.split_analytic and len(scene.lights):
-        lo, hi = light_bounds(scene.lights, np.arange(len(scene.lights)))
+    directions = [np.full((len(selection.triangles), 3), np.nan)]
+    cos_half = [np.ones(len(selection.triangles))]
+    L = scene.lights
+    if not selection.split_analytic and len(L):
+        lo, hi = light_bounds(L, np.arange(len(L)))
         lowers.append(lo)
         uppers.append(hi)
         pmf.append(selection.analytic_pmf.astype(np.float64))
-    return build_light_tree(np.concatenate(lowers), np.concatenate(uppers), np.concatenate(pmf) * scale)
+        # Suns are distant emitters: the direction towards them (their Φ: pmf times -scale, the irradiance).
+        sun = L.kind == LIGHT_KINDS["SUN"]
+        directions.append(np.where(sun[:, None], -L.direction.astype(np.float64), np.nan))
+        cos_half.append(1.0 - L.one_minus_cos_half.astype(np.float64))
+    return build_light_tree(np.concatenate(lowers), np.concatenate(uppers), np.concatenate(pmf) * np.abs(scale),
+                            np.concatenate(directions), np.concatenate(cos_half))
 
 
 def analytic_structs(L: Lights, pmf: np.ndarray) -> list:
