@@ -10,9 +10,7 @@ the kernel is loaded) and efficiency 1 / (relMSE x seconds). The levers:
 - ``sobol``: Owen-scrambled Sobol (qmc.py) against independent random numbers;
 - ``split``: every light object sampled at each vertex (up to features.SPLIT_MAX_LIGHTS) against one picked
   by power;
-- ``tree``: light choice by the light tree (light_tree.py) against resampling;
-- ``ris``: light choice resampled among light_choice.RIS_CANDIDATES candidates against power alone (with the
-  tree off);
+- ``tree``: light choice by the light tree (light_tree.py) against power alone;
 - ``adaptive``: a 2-second time limit with adaptive sampling (the budget spent by marginal error) against
   the same limit without;
 - ``leaf``: BVH leaves of upload.mesh_leaf_size (2 triangles for small meshes on the CPU) against Warp's 4.
@@ -63,20 +61,17 @@ def export(name: str):
 @contextmanager
 def lever(name: str, on: bool):
     """Switch one lever for the renders inside (features are chosen per scene; these turn a choice off)."""
-    saved = (features.SPLIT_MAX_LIGHTS, features.resamples_lights, features.tree_lights,
-             dict(upload.SMALL_MESH_LEAF_SIZE))
+    saved = (features.SPLIT_MAX_LIGHTS, features.tree_lights, dict(upload.SMALL_MESH_LEAF_SIZE))
     try:
         if name == "leaf" and not on:
             upload.SMALL_MESH_LEAF_SIZE.update(cpu=None, cuda=None)
         if name == "split" and not on:
             features.SPLIT_MAX_LIGHTS = 0
-        if name == "ris" or (name == "tree" and not on):  # resampling is measured with the tree off
+        if name == "tree" and not on:
             features.tree_lights = lambda scene: False
-        if name == "ris" and not on:
-            features.resamples_lights = lambda scene: False
         yield
     finally:
-        features.SPLIT_MAX_LIGHTS, features.resamples_lights, features.tree_lights, leaves = saved
+        features.SPLIT_MAX_LIGHTS, features.tree_lights, leaves = saved
         upload.SMALL_MESH_LEAF_SIZE.update(leaves)
 
 
@@ -148,7 +143,6 @@ def main(argv=None) -> None:
             rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
         base = features.features_of(scene)
         for name_, applies in (("sobol", True), ("split", base.split_lights), ("tree", base.tree_lights),
-                               ("ris", base.resample_lights or base.tree_lights),
                                ("adaptive", True), ("leaf", True)):
             if not applies:
                 continue

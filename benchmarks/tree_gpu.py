@@ -1,4 +1,4 @@
-"""The light tree against resampling on one device, from an exported scene (no Blender): relMSE against a
+"""The light tree against the choice by power alone on one device, from an exported scene (no Blender): relMSE against a
 4096-spp render with the tree, seconds of the render call after a warm-up, efficiency 1 / (relMSE x s).
 
     python benchmarks/tree_gpu.py many_lights.npz --device cuda:0 --size 512 --spp 64
@@ -40,7 +40,7 @@ def main(argv=None):
     scene = resized(Scene.load_npz(args.npz), args.size)
     ref, _ = render(scene, args.device, 4096, 99)
     saved = features.tree_lights
-    for name, tree in (("tree", True), ("resampling", False)):
+    for name, tree in (("tree", True), ("power", False)):
         features.tree_lights = saved if tree else (lambda s: False)
         img, sec = render(scene, args.device, args.spp, 1)
         err = rel_mse(img, ref)

@@ -1,6 +1,6 @@
 """The light tree (addon/kernels/light_tree.py): its sampling matches its pmf (χ² over the entries), the pmf
 sums to one where every emitter can reach the point, emitters that cannot light a point are never picked, and
-the feature choice (tree, resampling or power) follows the scene."""
+the feature choice (tree or power) follows the scene."""
 
 from __future__ import annotations
 
@@ -120,8 +120,7 @@ def test_features_choose_the_tree_for_many_lights():
     many, _ = plane_under_point_lights(12)
     assert not features_of(few).tree_lights
     f = features_of(many)
-    assert f.tree_lights and not f.resample_lights
+    assert f.tree_lights
     # A sun among the entries stands beside the tree's root.
     many.lights.kind[0] = LIGHT_KINDS["SUN"]
-    f = features_of(many)
-    assert f.tree_lights and not f.resample_lights
+    assert features_of(many).tree_lights

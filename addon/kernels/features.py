@@ -25,12 +25,9 @@ class Features:
     """Suns with an angle, which rays leaving the scene can look into."""
     instances: bool = False
     """Instanced meshes: a top-level BVH over them."""
-    resample_lights: bool = False
-    """Many emitters to choose from: next-event estimation resamples candidates by distance and angle
-    (light_choice.py) instead of picking by power alone."""
     tree_lights: bool = False
-    """Many emitters: next-event estimation picks one by a light tree (light_tree.py) instead (resample_lights
-    is then off)."""
+    """Many emitters: next-event estimation picks one by a light tree (light_tree.py) instead of by power
+    alone."""
     random_pattern: bool = False
     """Independent random numbers instead of the Owen-scrambled Sobol sequence (the "Random" pattern)."""
     split_lights: bool = False
@@ -67,14 +64,6 @@ def tree_lights(scene: Scene) -> bool:
     return light_entries(scene) >= TREE_MIN_ENTRIES
 
 
-def resamples_lights(scene: Scene) -> bool:
-    """More entries in the light distribution than resampling draws candidates (light_choice.RIS_CANDIDATES),
-    where the tree does not pick."""
-    from .light_choice import RIS_CANDIDATES
-
-    return light_entries(scene) > RIS_CANDIDATES and not tree_lights(scene)
-
-
 PATTERNS = ("SOBOL_BURLEY", "RANDOM")
 """Sampling patterns: Owen-scrambled Sobol (qmc.py; the default, as in Cycles) or independent random numbers."""
 
@@ -94,7 +83,6 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
         suns=bool(np.any(meetable_suns(scene))),
         instances=len(scene.instances) > 0,
         split_lights=splits_lights(scene),
-        resample_lights=resamples_lights(scene),
         tree_lights=tree_lights(scene),
         random_pattern=pattern == "RANDOM",
     )

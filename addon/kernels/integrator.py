@@ -259,7 +259,6 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
     SUNS = features.suns
     INSTANCES = features.instances
     SPLIT = features.split_lights
-    RESAMPLE = features.resample_lights
     TREE = features.tree_lights
     draw = random_block if features.random_pattern else sobol_block
 
@@ -372,20 +371,18 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
                 prev_p = p
                 prev_ns = ns
                 if lights.count > 0:
-                    # u_dir[2] is free unless lights are split, and lights are resampled only when not split.
-                    choice = choose_light(lights, p, ns, u_nee[2], u_dir[2],
-                                          wp.static(RESAMPLE), wp.static(TREE))
+                    choice = choose_light(lights, p, ns, u_nee[2], wp.static(TREE))
                     entry = choice.entry
                     # entry -1: the tree found no emitter that can light p.
                     if entry >= 0 and entry < lights.num_triangles:
                         d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], choice.pmf, p,
                                                  p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
-                        radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
+                        radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                     elif entry >= 0 and wp.static(ANALYTIC and not SPLIT):
                         d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], choice.pmf,
                                               p, p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
-                        radiance += choice.weight * wp.cw_mul(throughput, d.radiance)
+                        radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
                     for k in range(lights.num_lights):

@@ -5,7 +5,7 @@ Splitting", HPG 2018; Cycles samples its lights the same way since 3.5).
 The emitters of the light distribution (emissive triangles and light objects but suns) are the leaves of a
 binary tree. Each node bounds its emitters by a box (and the sphere about the box's centre through its corners)
 and carries their summed intensity Φ (power times the irradiance per unit power at unit distance,
-upload.resampling_geometry, so that a triangle and a point light of the same effect weigh the same). Sampling
+upload.irradiance_per_power, so that a triangle and a point light of the same effect weigh the same). Sampling
 walks from the root to one leaf: at each node it goes to a child with probability proportional to the child's
 importance at the shading point p (shading normal n):
 

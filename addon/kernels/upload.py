@@ -129,10 +129,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
     suns = np.flatnonzero(meetable_suns(scene)).astype(np.int32)
     ls.suns = device_array(suns, wp.int32, device)
     ls.num_suns = len(suns)
-    geometry, scale = resampling_geometry(selection, scene, areas, sun_disc)
-    ls.entry_geometry = device_array(geometry, wp.vec4, device)
-    ls.entry_scale = device_array(scale, wp.float32, device)
-    ls.tree = upload_light_tree(light_tree_of(scene, selection, scale, light_tree), device)
+    ls.tree = upload_light_tree(light_tree_of(scene, selection, sun_disc, light_tree), device)
     triangle_entry = np.full(len(tris) if light_tree else 1, -1, np.int32)
     if light_tree:
         triangle_entry[selection.triangles] = np.arange(len(selection.triangles), dtype=np.int32)
@@ -198,34 +195,25 @@ def analytic_powers(scene: Scene, sun_area: float) -> np.ndarray:
     return np.where((L.flags & LIGHT_FLAGS["VISIBLE_DIFFUSE"]) != 0, power, 0.0)
 
 
-def resampling_geometry(selection: LightSelection, scene: Scene, areas: np.ndarray,
-                        sun_area: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per entry of the light distribution, what light_choice.irradiance_factor needs, so that a candidate
-    costs two loads: (centre, floor²) as (E, 4) float32, and the irradiance per unit power as (E,) float32, in
-    the units its power was counted in (lights.triangle_powers, analytic_powers). A sun's "centre" is the
-    direction towards it and its factor -1 / ``sun_area`` (negative marks it). ``areas`` per triangle."""
-    tris = selection.triangles
-    v = scene.vertices[scene.triangles[tris]].astype(np.float64) if len(tris) else np.zeros((0, 3, 3))
-    tri_geo = np.c_[v.mean(axis=1), areas[tris]]
-    tri_scale = np.full(len(tris), 0.5 / np.pi)  # power 2 π A L, irradiance about A L / d²
+def irradiance_per_power(selection: LightSelection, scene: Scene, sun_area: float) -> np.ndarray:
+    """Per entry of the light distribution, (E,) float64: the irradiance it gives per unit of its power, at
+    unit distance (a sun: at any), in the units its power was counted in (lights.triangle_powers,
+    analytic_powers), so that the light tree weighs a triangle and a point light of the same effect alike."""
+    tri_scale = np.full(len(selection.triangles), 0.5 / np.pi)  # power 2 π A L, irradiance about A L / d²
     L = scene.lights
     if selection.split_analytic or len(L) == 0:
-        return tri_geo.astype(np.float32), tri_scale.astype(np.float32)
+        return tri_scale
     kind = L.kind
-    sun = kind == LIGHT_KINDS["SUN"]
     area = (kind == LIGHT_KINDS["AREA_RECT"]) | (kind == LIGHT_KINDS["AREA_ELLIPSE"])
-    centre = np.where(sun[:, None], -L.direction, L.position).astype(np.float64)
-    floor2 = np.where(area, L.area, L.radius.astype(np.float64) ** 2)
-    # Power π A L for area lights, 4 π I for point and spot lights.
-    scale = np.where(sun, -1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
-    geo = np.concatenate([tri_geo, np.c_[centre, floor2]])
-    return geo.astype(np.float32), np.concatenate([tri_scale, scale]).astype(np.float32)
+    # Power π A L for area lights, 4 π I for point and spot lights, E sun_area for suns.
+    scale = np.where(kind == LIGHT_KINDS["SUN"], 1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
+    return np.concatenate([tri_scale, scale])
 
 
-def light_tree_of(scene: Scene, selection: LightSelection, scale: np.ndarray, use_tree: bool) -> LightTreeArrays:
+def light_tree_of(scene: Scene, selection: LightSelection, sun_area: float, use_tree: bool) -> LightTreeArrays:
     """The light tree over the entries of ``selection``: emissive triangles bounded by their boxes, light
-    objects by ``light_bounds``, suns as distant emitters, each weighing its pmf times ``|scale|``
-    (resampling_geometry: irradiance per unit power). A one-node placeholder where the scene does not use it."""
+    objects by ``light_bounds``, suns as distant emitters, each weighing its pmf times its irradiance per unit
+    power (``irradiance_per_power``). A one-node placeholder where the scene does not use it."""
     if not use_tree or selection.count == 0:
         return build_light_tree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     v = scene.vertices[scene.triangles[selection.triangles]].astype(np.float64)
@@ -239,11 +227,12 @@ def light_tree_of(scene: Scene, selection: LightSelection, scale: np.ndarray, us
         lowers.append(lo)
         uppers.append(hi)
         pmf.append(selection.analytic_pmf.astype(np.float64))
-        # Suns are distant emitters: the direction towards them (their Φ: pmf times -scale, the irradiance).
+        # Suns are distant emitters: the direction towards them (their Φ: an irradiance).
         sun = L.kind == LIGHT_KINDS["SUN"]
         directions.append(np.where(sun[:, None], -L.direction.astype(np.float64), np.nan))
         cos_half.append(1.0 - L.one_minus_cos_half.astype(np.float64))
-    return build_light_tree(np.concatenate(lowers), np.concatenate(uppers), np.concatenate(pmf) * np.abs(scale),
+    phi = np.concatenate(pmf) * irradiance_per_power(selection, scene, sun_area)
+    return build_light_tree(np.concatenate(lowers), np.concatenate(uppers), phi,
                             np.concatenate(directions), np.concatenate(cos_half))
 
 
