@@ -241,7 +241,7 @@ class CudaLaunch:
         return (self.threads, self.min_blocks) if self.min_blocks else None
 
 
-DEFAULT_CUDA_LAUNCH = CudaLaunch()
+DEFAULT_CUDA_LAUNCH = CudaLaunch(128, 6)
 
 
 def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
