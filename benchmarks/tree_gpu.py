@@ -1,5 +1,5 @@
-"""The light tree against the choice by power alone on one device, from an exported scene (no Blender): relMSE against a
-4096-spp render with the tree, seconds of the render call after a warm-up, efficiency 1 / (relMSE x s).
+"""The light tree against the choice by power alone on one device, from an exported scene (no Blender):
+relMSE against a 4096-spp render with the tree, seconds of the render call after a warm-up, efficiency 1 / (relMSE x s).
 
     python benchmarks/tree_gpu.py many_lights.npz --device cuda:0 --size 512 --spp 64
 """

@@ -16,8 +16,8 @@ from addon.kernels.light_tree import (
     build_light_tree,
     pmf_light_tree,
     sample_light_tree,
-    upload_light_tree,
 )
+from addon.kernels.upload import upload_light_tree
 from tests.analytic_scenes import plane_under_point_lights
 from tests.chi2 import chi2_test
 

@@ -36,7 +36,7 @@ compact region of space.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import warp as wp
@@ -63,18 +63,12 @@ class LightTreeArrays:
     entry_leaf: np.ndarray
     """(E,) int32 the leaf of each entry of the distribution; -1: never sampled; -2 - k: distant emitter k."""
     root: int
-    distant: np.ndarray = None
+    distant: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.float32))
     """(K, 4) float32 the distant emitters (suns): unit direction towards each, and its Φ (irradiance)."""
-    distant_cone: np.ndarray = None
+    distant_cone: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
     """(K, 2) float32 cosine and sine of each distant emitter's half-angle (1, 0 for a sun of angle 0)."""
-    distant_entry: np.ndarray = None
+    distant_entry: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     """(K,) int32 the entry of each distant emitter."""
-
-    def __post_init__(self):
-        if self.distant is None:
-            self.distant = np.zeros((0, 4), np.float32)
-            self.distant_cone = np.zeros((0, 2), np.float32)
-            self.distant_entry = np.zeros(0, np.int32)
 
 
 def morton_codes(points: np.ndarray) -> np.ndarray:
@@ -314,20 +308,3 @@ def pmf_light_tree(tree: LightTree, p: wp.vec3, n: wp.vec3, entry: int) -> float
         node = up
     return pmf
 
-
-def upload_light_tree(arrays: LightTreeArrays, device: str) -> LightTree:
-    t = LightTree()
-    t.lower = wp.array(np.c_[arrays.lower, arrays.intensity].astype(np.float32), dtype=wp.vec4, device=device)
-    t.upper = wp.array(np.c_[arrays.upper, arrays.radius].astype(np.float32), dtype=wp.vec4, device=device)
-    t.children = wp.array(arrays.children, dtype=wp.vec2i, device=device)
-    t.parent = wp.array(arrays.parent, dtype=wp.int32, device=device)
-    leaf = arrays.entry_leaf if len(arrays.entry_leaf) else np.full(1, -1, np.int32)
-    t.entry_leaf = wp.array(leaf, dtype=wp.int32, device=device)
-    t.root = arrays.root
-    k = len(arrays.distant_entry)
-    t.distant = wp.array(arrays.distant if k else np.zeros((1, 4), np.float32), dtype=wp.vec4, device=device)
-    t.distant_cone = wp.array(arrays.distant_cone if k else np.zeros((1, 2), np.float32), dtype=wp.vec2,
-                              device=device)
-    t.distant_entry = wp.array(arrays.distant_entry if k else np.zeros(1, np.int32), dtype=wp.int32, device=device)
-    t.num_distant = k
-    return t

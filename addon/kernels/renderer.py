@@ -50,7 +50,7 @@ class Renderer:
         self.gpu = wp.get_device(device).is_cuda
         self.features = features_of(self.scene, pattern)
         self.cuda_launch = cuda_launch if self.gpu else DEFAULT_CUDA_LAUNCH  # no other kernel to build on a CPU
-        self.kernel = trace_kernel(self.features, cuda_launch)
+        self.kernel = trace_kernel(self.features, self.cuda_launch)
         self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights)
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
@@ -71,7 +71,7 @@ class Renderer:
         self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
         self._zero_base = None  # made on the first chunk with explicit sample indices (multi-device)
-        load_kernels(device, self.features, cuda_launch)
+        load_kernels(device, self.features, self.cuda_launch)
 
     def set_active(self, mask: np.ndarray) -> None:
         """Only the pixels where ``mask`` (H, W, row 0 at the bottom) is true take further samples."""

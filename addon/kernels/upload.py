@@ -13,7 +13,7 @@ from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import Materials
 from .light_choice import LightSet
-from .light_tree import LightTreeArrays, build_light_tree, upload_light_tree
+from .light_tree import LightTree, LightTreeArrays, build_light_tree
 from .traversal import Geometry, InstanceSet
 from .lights import SELECTION_WEIGHTS, LightSelection, build_light_selection
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
@@ -208,6 +208,22 @@ def irradiance_per_power(selection: LightSelection, scene: Scene, sun_area: floa
     # Power π A L for area lights, 4 π I for point and spot lights, E sun_area for suns.
     scale = np.where(kind == LIGHT_KINDS["SUN"], 1.0 / sun_area, np.where(area, 1.0 / np.pi, 0.25 / np.pi))
     return np.concatenate([tri_scale, scale])
+
+
+def upload_light_tree(arrays: LightTreeArrays, device: str) -> LightTree:
+    """The tree on ``device``: per node (lower corner, Φ) and (upper corner, radius), and the distant emitters."""
+    t = LightTree()
+    t.lower = device_array(np.c_[arrays.lower, arrays.intensity].astype(np.float32), wp.vec4, device)
+    t.upper = device_array(np.c_[arrays.upper, arrays.radius].astype(np.float32), wp.vec4, device)
+    t.children = device_array(arrays.children, wp.vec2i, device)
+    t.parent = device_array(arrays.parent, wp.int32, device)
+    t.entry_leaf = device_array(arrays.entry_leaf, wp.int32, device)
+    t.root = arrays.root
+    t.distant = device_array(arrays.distant, wp.vec4, device)
+    t.distant_cone = device_array(arrays.distant_cone, wp.vec2, device)
+    t.distant_entry = device_array(arrays.distant_entry, wp.int32, device)
+    t.num_distant = len(arrays.distant_entry)
+    return t
 
 
 def light_tree_of(scene: Scene, selection: LightSelection, sun_area: float, use_tree: bool) -> LightTreeArrays:
