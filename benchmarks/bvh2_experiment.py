@@ -1,15 +1,29 @@
-"""Tried and dropped: a BVH traversal of our own against Warp's ``mesh_query_ray`` on the CPU (README, levers).
+"""A BVH traversal of our own against Warp's ``mesh_query_ray``, on the CPU or a GPU: is Warp's the bottleneck?
 
-    .venv/bin/python benchmarks/bvh2_experiment.py cornell.npz sun_room.npz many_lights.npz
+    .venv/bin/python benchmarks/bvh2_experiment.py cornell.npz million.npz --device cuda:0 --trees sah lbvh cubql
 
 (scenes exported with ``benchmarks/render_blend.py blend_scenes/bench/NAME.blend out --npz NAME.npz``).
-For each scene: random rays from the middle of its bounds, one CPU thread, closest hit only; our BVH2 (child
-boxes in the parent, near child first, Woop, Benthin and Wald's watertight test with its per-ray constants
-computed once, and a division only for a closer hit) against Warp's SAH tree with leaves of 2 and of 4.
-Both must find the same hits and the same sum of distances. Measured: +9 to +40 % rays/s, too little to
-carry a second builder and traversal; the renderer keeps Warp's (with leaves of 2 for small meshes).
+
+The same rays go to every traversal: diffuse rays (each leaves a random triangle, picked by area, from a point a
+little off it, in a cosine-distributed direction about its normal) and, with ``--rays random``, rays from
+random points in the middle of the scene's bounds in uniform directions. Closest hit only.
+
+Trees (``--trees``):
+- ``own``: a binned-SAH BVH2 built node by node in numpy (slow: small scenes only);
+- ``sah``, ``median``, ``lbvh``, ``cubql``: Warp's tree for the mesh, built by that builder on the device and
+  laid out by ``addon/kernels/bvh.py`` (what the renderer does).
+
+Our traversal is the renderer's (``traversal.bvh_query``): a BVH2 with both child boxes in the parent, the
+nearer child first, the triangles' vertices in leaf order, and the watertight test's per-ray constants computed
+once per ray. Warp's (``mesh_query_ray`` on a ``wp.Mesh`` of the same builder and leaf size) reads each child's
+box from two arrays, looks triangles up through two index arrays, and recomputes those constants per triangle.
+Both must find the same hits at the same distances (``*_hits_differ``, ``*_max_rel_t`` against the first run).
 """
 
+from __future__ import annotations
+
+import argparse
+import json
 import os
 import sys
 import time
@@ -20,18 +34,19 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import warp as wp  # noqa: E402
 
-from addon.kernels import Scene  # noqa: E402
+from addon.kernels import Scene, describe_device  # noqa: E402
+from addon.kernels.bvh import FlatBvh, build_bvh  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
+from addon.kernels.traversal import Geometry, bvh_query  # noqa: E402
+from addon.kernels.upload import upload_triangle_bvh  # noqa: E402
 
 BINS = 16
 TRAVERSAL_COST = 1.0
 LEAF_MAX = 2
 
 
-def build(v, t):
-    """A binned-SAH BVH2 (16 bins, leaves of at most LEAF_MAX triangles, built node by node in numpy). Each
-    inner node stores both children's boxes (L0/H0, L1/H1) and their references C: >= 0 an inner node, < 0 a
-    leaf -(start * 8 + count) - 1 into the reordered triangles."""
+def build(v, t) -> FlatBvh:
+    """A binned-SAH BVH2 (16 bins, leaves of at most LEAF_MAX triangles, built node by node in numpy)."""
     tri = v[t]  # (N,3,3)
     lo_t = tri.min(1)
     hi_t = tri.max(1)
@@ -100,191 +115,145 @@ def build(v, t):
         return me, blo, bhi
 
     root, rlo, rhi = rec(np.arange(len(t)))
-    # The leaves' triangles, concatenated, are the order the traversal reads them in.
     leaf_start = np.cumsum([0] + [len(leaf) for leaf in leaves])
     tri_order = np.concatenate(leaves)
-    L0 = np.array(lo0 or [rlo], np.float32)
-    H0 = np.array(hi0 or [rhi], np.float32)
-    L1 = np.array(lo1 or [rlo], np.float32)
-    H1 = np.array(hi1 or [rhi], np.float32)
-    # Children: an inner node >= 0; a leaf -(start * 8 + count) - 1 (count <= 7).
+
     def enc(c):
         if c >= 0:
             return c
         li = -c - 1
         return -(int(leaf_start[li]) * 8 + len(leaves[li])) - 1
-    C = np.array([[enc(a), enc(b)] for a, b in child] or [[enc(root), enc(root)]], np.int32)
-    return L0, H0, L1, H1, C, tri_order
 
-
-@wp.func
-def box_t(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv: wp.vec3, tmax: float) -> float:
-    t0 = wp.cw_mul(lo - o, inv)
-    t1 = wp.cw_mul(hi - o, inv)
-    tn = wp.min(t0, t1)
-    tf = wp.max(t0, t1)
-    a = wp.max(wp.max(tn[0], tn[1]), wp.max(tn[2], 0.0))
-    b = wp.min(wp.min(tf[0], tf[1]), wp.min(tf[2], tmax))
-    # The far distance grows by 1 + 2 gamma(3) so that rounding never culls a box the ray touches (pbrt-v4).
-    if a <= b * 1.0000004:
-        return a
-    return 1.0e38
+    assert child, "a mesh of more than LEAF_MAX triangles"
+    lo = np.stack([np.array(lo0), np.array(lo1)], 1).astype(np.float32)
+    hi = np.stack([np.array(hi0), np.array(hi1)], 1).astype(np.float32)
+    nodes = np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]], 2).astype(np.float32)
+    children = np.array([[enc(a), enc(b)] for a, b in child], np.int32)
+    return FlatBvh(nodes, children, tri_order.astype(np.int32), -1, 0.0)
 
 
 @wp.kernel(enable_backward=False)
-def trace_own(L0: wp.array(dtype=wp.vec3), H0: wp.array(dtype=wp.vec3), L1: wp.array(dtype=wp.vec3),
-          H1: wp.array(dtype=wp.vec3), C: wp.array(dtype=wp.vec2i), P: wp.array(dtype=wp.vec3),
-          c: wp.vec3, ext: wp.vec3, n: int, out: wp.array(dtype=int), tsum: wp.array(dtype=float)):
+def trace_own(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+              ts: wp.array(dtype=float)):
     tid = wp.tid()
-    st = wp.rand_init(123, tid)
-    hits = int(0)
-    acc = float(0.0)
-    for i in range(n):
-        # The same rays in both kernels (inline: a wp.func would advance a copy of the random state).
-        o = c + wp.cw_mul(ext, wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5)) * 0.9
-        d = wp.normalize(wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5))
-        inv = wp.vec3(1.0 / d[0], 1.0 / d[1], 1.0 / d[2])
-        # Woop per-ray constants
-        ad = wp.vec3(wp.abs(d[0]), wp.abs(d[1]), wp.abs(d[2]))
-        kz = int(0)
-        if ad[1] > ad[0]:
-            kz = 1
-        if ad[2] > ad[kz]:
-            kz = 2
-        kx = (kz + 1) % 3
-        ky = (kx + 1) % 3
-        if d[kz] < 0.0:
-            tmp = kx
-            kx = ky
-            ky = tmp
-        sx = d[kx] / d[kz]
-        sy = d[ky] / d[kz]
-        sz = 1.0 / d[kz]
-        best = float(1.0e30)
-        stack = wp.vector(length=32, dtype=int)
-        sp = int(0)
-        node = int(0)
-        while True:
-            if node >= 0:
-                ta = box_t(L0[node], H0[node], o, inv, best)
-                tb = box_t(L1[node], H1[node], o, inv, best)
-                ch = C[node]
-                if ta < 1.0e38 and tb < 1.0e38:
-                    if ta <= tb:
-                        node = ch[0]
-                        stack[sp] = ch[1]
-                    else:
-                        node = ch[1]
-                        stack[sp] = ch[0]
-                    sp += 1
-                    continue
-                if ta < 1.0e38:
-                    node = ch[0]
-                    continue
-                if tb < 1.0e38:
-                    node = ch[1]
-                    continue
-            else:
-                code = -node - 1
-                start = code // 8
-                cnt = code - start * 8
-                for k in range(start, start + cnt):
-                    A = P[3 * k + 0] - o
-                    B = P[3 * k + 1] - o
-                    Cc = P[3 * k + 2] - o
-                    ax_ = A[kx] - sx * A[kz]
-                    ay_ = A[ky] - sy * A[kz]
-                    bx_ = B[kx] - sx * B[kz]
-                    by_ = B[ky] - sy * B[kz]
-                    cx_ = Cc[kx] - sx * Cc[kz]
-                    cy_ = Cc[ky] - sy * Cc[kz]
-                    U = cx_ * by_ - cy_ * bx_
-                    V = ax_ * cy_ - ay_ * cx_
-                    W = bx_ * ay_ - by_ * ax_
-                    if (U < 0.0 or V < 0.0 or W < 0.0) and (U > 0.0 or V > 0.0 or W > 0.0):
-                        continue
-                    det = U + V + W
-                    if det == 0.0:
-                        continue
-                    T = sz * (U * A[kz] + V * B[kz] + W * Cc[kz])
-                    # t = T / det in (0, best)
-                    if det > 0.0:
-                        if T < 0.0 or T >= best * det:
-                            continue
-                    else:
-                        if T > 0.0 or T <= best * det:
-                            continue
-                    best = T / det
-            if sp == 0:
-                break
-            sp -= 1
-            node = stack[sp]
-        if best < 1.0e30:
-            hits += 1
-            acc += best
-    out[tid] = hits
-    tsum[tid] = acc
+    h = bvh_query(geo.bvh, 0, origins[tid], dirs[tid], 1.0e30, False)
+    ts[tid] = wp.where(h.found, h.t, -1.0)
 
 
 @wp.kernel(enable_backward=False)
-def trace_warp(mesh: wp.uint64, c: wp.vec3, ext: wp.vec3, n: int, out: wp.array(dtype=int),
-               tsum: wp.array(dtype=float)):
+def trace_warp(mesh: wp.uint64, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+               ts: wp.array(dtype=float)):
     tid = wp.tid()
-    st = wp.rand_init(123, tid)
-    hits = int(0)
-    acc = float(0.0)
-    for i in range(n):
-        # The same rays in both kernels (inline: a wp.func would advance a copy of the random state).
-        o = c + wp.cw_mul(ext, wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5)) * 0.9
-        d = wp.normalize(wp.vec3(wp.randf(st) - 0.5, wp.randf(st) - 0.5, wp.randf(st) - 0.5))
-        q = wp.mesh_query_ray(mesh, o, d, 1e30)
-        if q.result:
-            hits += 1
-            acc += q.t
-    out[tid] = hits
-    tsum[tid] = acc
+    q = wp.mesh_query_ray(mesh, origins[tid], dirs[tid], 1.0e30)
+    ts[tid] = wp.where(q.result, q.t, -1.0)
 
 
-def main(paths: list[str]) -> None:
+def diffuse_rays(v, t, count: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Rays leaving random triangles (by area) from a point a little off them, cosine-distributed."""
+    p0, p1, p2 = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    n = np.cross(p1 - p0, p2 - p0)
+    area = np.linalg.norm(n, axis=1)
+    ok = area > 0
+    pick = rng.choice(np.flatnonzero(ok), count, p=area[ok] / area[ok].sum())
+    r1, r2 = rng.random(count), rng.random(count)
+    s = np.sqrt(r1)
+    p = (1 - s)[:, None] * p0[pick] + (s * (1 - r2))[:, None] * p1[pick] + (s * r2)[:, None] * p2[pick]
+    nn = n[pick] / area[pick, None]
+    nn *= np.where(rng.random(count) < 0.5, -1.0, 1.0)[:, None]  # either side
+    # cosine hemisphere about nn (Malley): a disk point lifted
+    a = np.where(np.abs(nn[:, :1]) > 0.9, np.array([[0.0, 1.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
+    tx = np.cross(nn, a)
+    tx /= np.linalg.norm(tx, axis=1, keepdims=True)
+    ty = np.cross(nn, tx)
+    u1, u2 = rng.random(count), rng.random(count)
+    rr, phi = np.sqrt(u1), 2 * np.pi * u2
+    d = (rr * np.cos(phi))[:, None] * tx + (rr * np.sin(phi))[:, None] * ty + np.sqrt(1 - u1)[:, None] * nn
+    scale = np.abs(v).max()
+    return (p + nn * (1e-4 * scale)).astype(np.float32), d.astype(np.float32)
+
+
+def random_rays(v, count: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = v.min(0), v.max(0)
+    o = (lo + hi) / 2 + (hi - lo) * (rng.random((count, 3)) - 0.5) * 0.9
+    d = rng.normal(size=(count, 3))
+    return o.astype(np.float32), (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+
+
+def timed(kernel, count: int, inputs: list, device: str, repeats: int) -> float:
+    wp.launch(kernel, count, inputs, device=device)  # load
+    wp.synchronize_device(device)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        wp.launch(kernel, count, inputs, device=device)
+    wp.synchronize_device(device)
+    return count * repeats / (time.perf_counter() - t0)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("npz", nargs="+")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--trees", nargs="*", default=["own", "sah"])
+    ap.add_argument("--rays", choices=["diffuse", "random"], default="diffuse")
+    ap.add_argument("--count", type=int, help="rays per launch (default 2^22 on CUDA, 2^16 on the CPU)")
+    ap.add_argument("--leaf-size", type=int, nargs="*", default=[2, 4])
+    ap.add_argument("--json", help="append the results to this JSON-lines file")
+    args = ap.parse_args(argv)
     init_warp()
-    for path in paths:
+    device = args.device
+    cuda = wp.get_device(device).is_cuda
+    count = args.count or (1 << 22 if cuda else 1 << 16)
+    repeats = 5 if cuda else 1
+    rng = np.random.default_rng(7)
+    for path in args.npz:
         s = Scene.load_npz(path)
         v = s.vertices.astype(np.float32)
         t = s.triangles.astype(np.int32)
-        tb = time.perf_counter()
-        L0, H0, L1, H1, C, order = build(v, t)
-        tb = time.perf_counter() - tb
-        P = v[t[order]].reshape(-1, 3)
-
-        def A(a, dt):
-            return wp.array(a, dtype=dt, device="cpu")
-
-        lo, hi = v.min(0), v.max(0)
-        cc, ex = wp.vec3(*((lo + hi) / 2)), wp.vec3(*(hi - lo))
-        out = wp.zeros(1024, dtype=int, device="cpu")
-        ts = wp.zeros(1024, dtype=float, device="cpu")
-        n = 200
-        args = [A(L0, wp.vec3), A(H0, wp.vec3), A(L1, wp.vec3), A(H1, wp.vec3), A(C, wp.vec2i), A(P, wp.vec3),
-                cc, ex]
-        wp.launch(trace_own, 1024, args + [2, out, ts], device="cpu")
-        t0 = time.perf_counter()
-        wp.launch(trace_own, 1024, args + [n, out, ts], device="cpu")
-        wp.synchronize()
-        own = 1024 * n / (time.perf_counter() - t0)
-        hits, tsum = int(out.numpy().sum()), float(ts.numpy().sum())
-        line = f"{os.path.basename(path)}: own BVH2 {own / 1e6:.2f} M rays/s ({len(C)} nodes, built in {tb:.2f} s)"
-        for leaf in (2, 4):
-            mesh = wp.Mesh(A(v, wp.vec3), A(t.ravel(), wp.int32), bvh_leaf_size=leaf)
-            wp.launch(trace_warp, 1024, [mesh.id, cc, ex, 2, out, ts], device="cpu")
-            t0 = time.perf_counter()
-            wp.launch(trace_warp, 1024, [mesh.id, cc, ex, n, out, ts], device="cpu")
-            wp.synchronize()
-            rate = 1024 * n / (time.perf_counter() - t0)
-            same = hits == int(out.numpy().sum()) and abs(tsum - float(ts.numpy().sum())) <= 1e-4 * abs(tsum)
-            agree = "same hits" if same else "HITS DIFFER"
-            line += f"; Warp leaf {leaf} {rate / 1e6:.2f} M rays/s ({agree})"
-        print(line, flush=True)
+        o, d = diffuse_rays(v, t, count, rng) if args.rays == "diffuse" else random_rays(v, count, rng)
+        origins, dirs = wp.array(o, dtype=wp.vec3, device=device), wp.array(d, dtype=wp.vec3, device=device)
+        ts = wp.zeros(count, dtype=float, device=device)
+        pts, idx = wp.array(v, dtype=wp.vec3, device=device), wp.array(t.ravel(), dtype=wp.int32, device=device)
+        name = os.path.basename(path)
+        reference = None
+        for leaf in args.leaf_size:
+            for builder in args.trees:
+                row = {"scene": name, "triangles": len(t), "device": describe_device(device), "rays": args.rays,
+                       "count": count, "leaf": leaf, "tree": builder}
+                t0 = time.perf_counter()
+                if builder != "own":
+                    mesh = wp.Mesh(pts, idx, bvh_constructor=builder, bvh_leaf_size=leaf)
+                    row["warp_mrays_s"] = timed(trace_warp, count, [mesh.id, origins, dirs, ts], device,
+                                                repeats) / 1e6
+                    hit_t = ts.numpy()
+                    t0 = time.perf_counter()
+                    tree = build_bvh(pts, idx, builder, leaf)
+                    row["warp_build_s"] = tree.build_seconds
+                elif len(t) <= 200_000 and leaf == LEAF_MAX:
+                    tree = build(v, t)
+                    hit_t = None
+                else:
+                    continue
+                row["build_and_layout_s"] = time.perf_counter() - t0
+                row["depth"] = tree.depth
+                geo = Geometry()
+                geo.bvh = upload_triangle_bvh(tree, pts, device, idx)
+                row["own_mrays_s"] = timed(trace_own, count, [geo, origins, dirs, ts], device, repeats) / 1e6
+                own_t = ts.numpy()
+                if reference is None:
+                    reference = own_t if hit_t is None else hit_t
+                for key, got in (("own", own_t), ("warp", hit_t)):
+                    if got is not None:
+                        both = (got >= 0) & (reference >= 0)
+                        row[f"{key}_hits_differ"] = int(np.sum((got >= 0) != (reference >= 0)))
+                        row[f"{key}_max_rel_t"] = float(np.max(np.abs(got[both] - reference[both])
+                                                               / np.maximum(reference[both], 1e-30), initial=0))
+                row["hit_fraction"] = float(np.mean(own_t >= 0))
+                print(json.dumps({k: round(x, 4) if isinstance(x, float) else x for k, x in row.items()}),
+                      flush=True)
+                if args.json:
+                    with open(args.json, "a") as f:
+                        f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

@@ -21,7 +21,7 @@ import warp as wp  # noqa: E402
 from addon.kernels import Scene  # noqa: E402
 from addon.kernels.camera import CameraParams, generate_camera_ray  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
-from addon.kernels.traversal import InstanceSet  # noqa: E402
+from addon.kernels.traversal import InstanceSet, bvh_query  # noqa: E402
 from addon.kernels.upload import upload_scene  # noqa: E402
 from addon.kernels.validate import sanitize_scene  # noqa: E402
 
@@ -35,10 +35,10 @@ def queried(inst: InstanceSet, o: wp.vec3, d: wp.vec3) -> wp.vec2:
     n = int(0)
     while wp.bvh_query_next(query, i, best):
         m = inst.to_object[i]
-        q = wp.mesh_query_ray(inst.mesh_ids[inst.instance_mesh[i]], wp.transform_point(m, o),
-                              wp.transform_vector(m, d), best)
+        q = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], wp.transform_point(m, o),
+                      wp.transform_vector(m, d), best, False)
         n += 1
-        if q.result and q.t < best:
+        if q.found and q.t < best:
             best = q.t
     return wp.vec2(float(n), best)
 

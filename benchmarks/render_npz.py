@@ -75,20 +75,27 @@ def main(argv=None) -> None:
                     help="sampling patterns to compare")
     ap.add_argument("--leaf-size", type=int, nargs="*",
                     help="BVH leaf sizes to compare, for meshes of every size (default: upload.mesh_leaf_size)")
+    ap.add_argument("--builder", nargs="*", default=[None],
+                    help="Warp BVH builders to compare for the meshes: sah, median, lbvh, cubql (default: "
+                         "upload.mesh_bvh_builder)")
     ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
                     help="CUDA launches to compare: THREADS or THREADSxMIN_BLOCKS (integrator.CudaLaunch)")
     args = ap.parse_args(argv)
     init_warp()
     scene = resized(Scene.load_npz(args.npz), args.size)
-    runs = [(d, leaf, p, CudaLaunch.parse(c)) for d in args.device or ["cpu"] + cuda_devices()
-            for leaf in args.leaf_size or [None] for p in args.pattern for c in args.launch]
-    for device, leaf, pattern, launch in runs:
+    runs = [(d, leaf, b, p, CudaLaunch.parse(c)) for d in args.device or ["cpu"] + cuda_devices()
+            for leaf in args.leaf_size or [None] for b in args.builder for p in args.pattern for c in args.launch]
+    defaults = dict(upload.MESH_BVH_BUILDER), dict(upload.LARGE_MESH_BVH_BUILDER)
+    for device, leaf, builder, pattern, launch in runs:
         if leaf is not None:
             upload.SMALL_MESH_LEAF_SIZE.update(cpu=leaf, cuda=leaf)
             upload.SMALL_MESH_TRIANGLES = 1 << 62
+        for table, default in zip((upload.MESH_BVH_BUILDER, upload.LARGE_MESH_BVH_BUILDER), defaults):
+            table.update(default if builder is None else {"cpu": builder, "cuda": builder})
         r = bench(scene, device, args.samples, args.bounces, pattern=pattern, launch=launch)
         r["leaf_size"] = upload.mesh_leaf_size(device, scene.num_triangles) or 4
-        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {pattern}, "
+        r["builder"] = upload.mesh_bvh_builder(device, scene.num_triangles) or "default"
+        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {r['builder']}, {pattern}, "
               f"launch {launch}): "
               f"{r['width']}x{r['height']}, "
               f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "

@@ -1,6 +1,7 @@
-"""Deep and unbalanced BVHs must not lose hits. Warp's traversal stack holds 32 entries and silently stops
-when it overflows (../shared/docs/warp.md); these meshes make every builder go deep, and the closest hit of
-each ray is compared with a brute-force float64 intersection over all triangles (the test oracle)."""
+"""Deep and unbalanced BVHs must not lose hits. The traversal's stack holds 32 entries (as Warp's, which
+silently stops when it overflows, ../shared/docs/warp.md); these meshes make every builder go deep, and the
+closest hit of each ray through the renderer's traversal (traversal.bvh_query over bvh.py's layout of each
+Warp builder's tree) is compared with a brute-force float64 intersection over all triangles (the oracle)."""
 
 from __future__ import annotations
 
@@ -9,18 +10,37 @@ import pytest
 import warp as wp
 
 from addon.kernels.device import init_warp
+from addon.kernels.traversal import Geometry, bvh_query
+from addon.kernels.upload import upload_triangle_bvh
+from addon.kernels.bvh import build_bvh
 
 
 @wp.kernel
-def closest_hits(mesh: wp.uint64, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+def closest_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
                  faces: wp.array(dtype=wp.int32), ts: wp.array(dtype=float)):
     i = wp.tid()
-    hit = wp.mesh_query_ray(mesh, origins[i], dirs[i], 1.0e30)
+    hit = bvh_query(geo.bvh, 0, origins[i], dirs[i], 1.0e30, False)
     faces[i] = -1
     ts[i] = -1.0
-    if hit.result:
+    if hit.found:
         faces[i] = hit.face
         ts[i] = hit.t
+
+
+@wp.kernel
+def any_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+             t_max: wp.array(dtype=float), found: wp.array(dtype=wp.int32)):
+    i = wp.tid()
+    found[i] = wp.where(bvh_query(geo.bvh, 0, origins[i], dirs[i], t_max[i], True).found, 1, 0)
+
+
+def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None) -> Geometry:
+    """The arrays of the renderer's Geometry that the traversal reads, for Warp's ``builder`` tree."""
+    points = wp.array(v, dtype=wp.vec3, device=device)
+    indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
+    geo = Geometry()
+    geo.bvh = upload_triangle_bvh(build_bvh(points, indices, builder), points, device, indices)
+    return geo
 
 
 def brute_force(v: np.ndarray, t: np.ndarray, origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -77,7 +97,7 @@ def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
 
 
 def builders_for(device: str) -> list[str | None]:
-    return [None, "sah", "median", "lbvh"] if device == "cpu" else [None, "lbvh", "sah"]
+    return [None, "sah", "median", "cubql"] if device == "cpu" else [None, "lbvh", "sah", "cubql"]
 
 
 @pytest.mark.parametrize("shape", ["geometric_series", "stacked"])
@@ -88,15 +108,10 @@ def test_pathological_bvh_loses_no_hits(device, shape):
     expected = brute_force(v, t, origins, dirs)
     assert np.all(np.isfinite(expected)), "the oracle itself missed a centroid"
     for builder in builders_for(device):
-        pts = wp.array(v, dtype=wp.vec3, device=device)
-        idx = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
-        try:
-            mesh = wp.Mesh(points=pts, indices=idx, bvh_constructor=builder) if builder else wp.Mesh(pts, idx)
-        except (RuntimeError, ValueError) as e:  # a builder this device does not offer
-            pytest.skip(f"{builder} on {device}: {e}")
+        geo = geometry(v, t, device, builder)
         faces = wp.empty(len(origins), dtype=wp.int32, device=device)
         ts = wp.empty(len(origins), dtype=float, device=device)
-        wp.launch(closest_hits, len(origins), inputs=[mesh.id, wp.array(origins, dtype=wp.vec3, device=device),
+        wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
                                                       wp.array(dirs, dtype=wp.vec3, device=device), faces, ts],
                   device=device)
         got_t = ts.numpy().astype(np.float64)
@@ -105,5 +120,45 @@ def test_pathological_bvh_loses_no_hits(device, shape):
         # float32 against float64: a relative difference of a few ulps of the distance.
         rel = np.abs(got_t - expected) / np.maximum(expected, 1e-30)
         assert np.all(rel < 1e-4), f"{shape}, builder {builder or 'default'}: closest hit wrong, max rel {rel.max()}"
+        # Shadow rays (any hit): something lies before a limit just past the closest hit, nothing before one
+        # just short of it.
+        for factor, want in ((1.001, 1), (0.999, 0)):
+            found = wp.empty(len(origins), dtype=wp.int32, device=device)
+            wp.launch(any_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
+                                                      wp.array(dirs, dtype=wp.vec3, device=device),
+                                                      wp.array((expected * factor).astype(np.float32), device=device),
+                                                      found], device=device)
+            wrong = int(np.sum(found.numpy() != want))
+            assert wrong == 0, f"{shape}, builder {builder or 'default'}: {wrong} shadow rays wrong at {factor} t"
         print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'} on {device}: "
-              f"0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}")
+              f"0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}; shadow rays right")
+
+
+def test_rays_through_shared_edges_and_vertices_hit(device):
+    """Watertightness: rays aimed exactly at the shared vertices and edge midpoints of a triangulated grid (every
+    point inside it) all hit, from several tilted directions (Woop et al. 2013 decide an edge the same way for
+    both triangles that share it, and recompute a zero edge function in double precision)."""
+    init_warp()
+    n = 12
+    gx, gy = np.meshgrid(np.arange(n + 1, dtype=np.float32), np.arange(n + 1, dtype=np.float32))
+    v = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size, np.float32)], 1) * 0.25
+    k = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
+    t = np.concatenate([np.stack([k, k + 1, k + n + 2], 1), np.stack([k, k + n + 2, k + n + 1], 1)]).astype(np.int32)
+    # targets: interior vertices and the midpoints of interior edges (exact in binary)
+    inner = np.arange(1, n) * 0.25
+    tx, ty = np.meshgrid(np.concatenate([inner, inner + 0.125]), np.concatenate([inner, inner + 0.125]))
+    targets = np.stack([tx.ravel(), ty.ravel(), np.zeros(tx.size)], 1)
+    rng = np.random.default_rng(5)
+    dirs = rng.normal(size=(len(targets), 3)) * [0.3, 0.3, 1.0]
+    dirs[:, 2] = -np.abs(dirs[:, 2])
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    origins = targets - 3.0 * dirs
+    geo = geometry(v, t, device, None)
+    faces = wp.empty(len(origins), dtype=wp.int32, device=device)
+    ts = wp.empty(len(origins), dtype=float, device=device)
+    wp.launch(closest_hits, len(origins),
+              inputs=[geo, wp.array(origins.astype(np.float32), dtype=wp.vec3, device=device),
+                      wp.array(dirs.astype(np.float32), dtype=wp.vec3, device=device), faces, ts], device=device)
+    missed = int(np.sum(faces.numpy() < 0))
+    assert missed == 0, f"{missed} of {len(origins)} rays through shared edges or vertices went through the grid"
+    print(f"\nMEASURED watertight grid on {device}: 0 of {len(origins)} rays through edges and vertices missed")

@@ -1,22 +1,39 @@
-"""Ray queries over the whole scene: the flattened world-space mesh and, where the scene has them, instances
-(a top-level BVH over instance bounds, one Warp mesh per unique mesh, rays moved into object space).
+"""Ray queries over the whole scene, through a BVH traversal of our own (:func:`bvh_query`, over bvh.py's
+layout of the trees Warp builds): the flattened world-space mesh and, where the scene has them, instances (a
+top-level BVH over instance bounds, Warp's, then each unique mesh's tree, rays moved into object space).
 
 The object-space ray keeps the world direction's scale (it is not renormalized), so ``t`` is the same world
 distance in every instance and the closest hit over all of them is a plain minimum. Warp's top-level query
-visits candidates in no particular order; each mesh query is bounded by the best t so far. Both levels use
-Warp's own traversal, whose 32-entry stack its builders respect (../shared/docs/warp.md).
+visits candidates in no particular order; each mesh query is bounded by the best t so far. Our stack holds 32
+entries, as Warp's does, and bvh.py refuses a deeper tree (../shared/docs/warp.md).
 """
 
 from __future__ import annotations
 
 import warp as wp
 
+from .bvh import NODE, STACK_SIZE
 from .offset import GAMMA_7, SQRT_3, barycentric_point, max_abs
+
+MISS = wp.constant(1.0e38)
+"""box_entry's answer for a box the ray misses within its interval."""
+
+
+@wp.struct
+class TriangleBvh:
+    """One or more meshes' trees (bvh.FlatBvh, concatenated: each mesh's root is a node index)."""
+    nodes: wp.array(dtype=NODE)
+    children: wp.array(dtype=wp.vec2i)
+    leaf_points: wp.array(dtype=wp.vec3)
+    """Three vertices per leaf slot, so that a leaf's triangles are read without lookups."""
+    leaf_triangles: wp.array(dtype=wp.int32)
+    """The triangle in each leaf slot, numbered within its mesh."""
 
 
 @wp.struct
 class Geometry:
-    mesh: wp.uint64
+    bvh: TriangleBvh
+    """The world mesh's tree, whose root is node 0."""
     points: wp.array(dtype=wp.vec3)
     indices: wp.array(dtype=wp.int32)
     corner_normals: wp.array(dtype=wp.vec3)
@@ -28,7 +45,10 @@ class Geometry:
 class InstanceSet:
     tlas: wp.uint64
     count: int
-    mesh_ids: wp.array(dtype=wp.uint64)
+    bvh: TriangleBvh
+    """Every unique mesh's tree."""
+    mesh_root: wp.array(dtype=wp.int32)
+    """Each unique mesh's root node in ``bvh``."""
     mesh_triangle_start: wp.array(dtype=wp.int32)
     instance_mesh: wp.array(dtype=wp.int32)
     to_world: wp.array(dtype=wp.mat44)
@@ -47,6 +67,8 @@ class SurfaceHit:
     v: float
     face: int
     """Triangle index in the world mesh, or in its instance's mesh."""
+    slot: int
+    """The triangle's leaf slot in its TriangleBvh (where its vertices are)."""
     instance: int
     """-1 for the world mesh."""
     normal: wp.vec3
@@ -61,19 +83,179 @@ def normal_matrix(to_object: wp.mat44) -> wp.mat33:
     return wp.transpose(wp.mat33(m[0, 0], m[0, 1], m[0, 2], m[1, 0], m[1, 1], m[1, 2], m[2, 0], m[2, 1], m[2, 2]))
 
 
+@wp.struct
+class ShearedRay:
+    """A ray's constants for the slab test (1/d) and for Woop, Benthin and Wald's watertight triangle test
+    ("Watertight Ray/Triangle Intersection", JCGT 2013): kz is d's largest axis, kx and ky the others in an
+    order that keeps the triangle's winding, and the shear (sx, sy, sz) maps d to +z."""
+    o: wp.vec3
+    inv_d: wp.vec3
+    kx: int
+    ky: int
+    kz: int
+    sx: float
+    sy: float
+    sz: float
+
+
+@wp.func
+def shear_ray(o: wp.vec3, d: wp.vec3) -> ShearedRay:
+    r = ShearedRay()
+    r.o = o
+    # A zero component would give 0 * inf = NaN in the slab test; a tiny one gives +-inf, as in Warp.
+    r.inv_d = wp.vec3(1.0 / wp.where(d[0] == 0.0, 1.0e-20, d[0]), 1.0 / wp.where(d[1] == 0.0, 1.0e-20, d[1]),
+                      1.0 / wp.where(d[2] == 0.0, 1.0e-20, d[2]))
+    a = wp.vec3(wp.abs(d[0]), wp.abs(d[1]), wp.abs(d[2]))
+    kz = int(0)
+    if a[1] > a[0]:
+        kz = 1
+    if a[2] > a[kz]:
+        kz = 2
+    kx = (kz + 1) % 3
+    ky = (kx + 1) % 3
+    if d[kz] < 0.0:
+        swap = kx
+        kx = ky
+        ky = swap
+    r.kx = kx
+    r.ky = ky
+    r.kz = kz
+    r.sx = d[kx] / d[kz]
+    r.sy = d[ky] / d[kz]
+    r.sz = 1.0 / d[kz]
+    return r
+
+
+@wp.func
+def box_entry(lo: wp.vec3, hi: wp.vec3, r: ShearedRay, t_max: float) -> float:
+    """Where the ray enters the box within [0, t_max], or MISS. The exit distance grows by 1 + 2 gamma(3) so
+    that rounding never culls a box the ray touches (pbrt-v4, 6.1.2)."""
+    t0 = wp.cw_mul(lo - r.o, r.inv_d)
+    t1 = wp.cw_mul(hi - r.o, r.inv_d)
+    near = wp.min(t0, t1)
+    far = wp.max(t0, t1)
+    enter = wp.max(wp.max(near[0], near[1]), wp.max(near[2], 0.0))
+    leave = wp.min(wp.min(far[0], far[1]), wp.min(far[2], t_max))
+    return wp.where(enter <= leave * 1.0000004, enter, MISS)
+
+
+@wp.func
+def edge_function(ax: float, ay: float, bx: float, by: float) -> float:
+    """ax by - ay bx, recomputed in double precision where float32 gives exactly 0, so that a ray through an
+    edge or a vertex is decided the same way by every triangle that shares it (Woop et al. 2013, 3.1)."""
+    e = ax * by - ay * bx
+    if e == 0.0:
+        e = float(wp.float64(ax) * wp.float64(by) - wp.float64(ay) * wp.float64(bx))
+    return e
+
+
+@wp.struct
+class TriangleHit:
+    t: float
+    u: float
+    v: float
+
+
+@wp.func
+def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, t_max: float) -> TriangleHit:
+    """The watertight test (Woop et al. 2013): t in [0, t_max) and the barycentrics of p0 (u) and p1 (v), or
+    t = -1. The division is done only for a hit closer than t_max."""
+    h = TriangleHit()
+    h.t = -1.0
+    a = p0 - r.o
+    b = p1 - r.o
+    c = p2 - r.o
+    ax = a[r.kx] - r.sx * a[r.kz]
+    ay = a[r.ky] - r.sy * a[r.kz]
+    bx = b[r.kx] - r.sx * b[r.kz]
+    by = b[r.ky] - r.sy * b[r.kz]
+    cx = c[r.kx] - r.sx * c[r.kz]
+    cy = c[r.ky] - r.sy * c[r.kz]
+    u = edge_function(cx, cy, bx, by)
+    v = edge_function(ax, ay, cx, cy)
+    w = edge_function(bx, by, ax, ay)
+    if (u < 0.0 or v < 0.0 or w < 0.0) and (u > 0.0 or v > 0.0 or w > 0.0):
+        return h
+    det = u + v + w
+    if det == 0.0:
+        return h
+    t_scaled = r.sz * (u * a[r.kz] + v * b[r.kz] + w * c[r.kz])
+    # t = t_scaled / det must lie in [0, t_max): compared without dividing, on det's side.
+    if det > 0.0:
+        if t_scaled < 0.0 or t_scaled >= t_max * det:
+            return h
+    else:
+        if t_scaled > 0.0 or t_scaled <= t_max * det:
+            return h
+    inv_det = 1.0 / det
+    h.t = t_scaled * inv_det
+    h.u = u * inv_det
+    h.v = v * inv_det
+    return h
+
+
+@wp.func
+def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool) -> SurfaceHit:
+    """The nearest triangle of the mesh whose tree starts at node ``root``, along o + t d, t in [0, t_max),
+    or with ``any_hit`` the first one found (``instance`` is left -1). A BVH2 walk, the nearer child first, the
+    farther one on a stack (Aila and Laine 2009)."""
+    r = shear_ray(o, d)
+    h = SurfaceHit()
+    h.t = t_max
+    h.instance = -1
+    slot = int(-1)
+    stack = wp.vector(length=STACK_SIZE, dtype=wp.int32)
+    depth = int(0)
+    node = root
+    while True:
+        if node >= 0:
+            m = bvh.nodes[node]
+            t0 = box_entry(wp.vec3(m[0, 0], m[1, 0], m[2, 0]), wp.vec3(m[0, 1], m[1, 1], m[2, 1]), r, h.t)
+            t1 = box_entry(wp.vec3(m[0, 2], m[1, 2], m[2, 2]), wp.vec3(m[0, 3], m[1, 3], m[2, 3]), r, h.t)
+            kids = bvh.children[node]
+            if t0 < MISS and t1 < MISS:
+                near = wp.where(t0 <= t1, kids[0], kids[1])
+                stack[depth] = wp.where(t0 <= t1, kids[1], kids[0])
+                depth += 1
+                node = near
+                continue
+            if t0 < MISS:
+                node = kids[0]
+                continue
+            if t1 < MISS:
+                node = kids[1]
+                continue
+        else:
+            code = -node - 1
+            start = code >> 3
+            for k in range(start, start + (code & 7)):
+                tri = intersect_triangle(r, bvh.leaf_points[3 * k], bvh.leaf_points[3 * k + 1],
+                                         bvh.leaf_points[3 * k + 2], h.t)
+                if tri.t >= 0.0:
+                    h.found = True
+                    h.t = tri.t
+                    h.u = tri.u
+                    h.v = tri.v
+                    slot = k
+            if any_hit and h.found:
+                return h
+        if depth == 0:
+            break
+        depth -= 1
+        node = stack[depth]
+    if h.found:
+        h.slot = slot
+        h.face = bvh.leaf_triangles[slot]
+        p0 = bvh.leaf_points[3 * slot]
+        h.normal = wp.normalize(wp.cross(bvh.leaf_points[3 * slot + 1] - p0, bvh.leaf_points[3 * slot + 2] - p0))
+    return h
+
+
 @wp.func
 def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float,
                 instanced: bool) -> SurfaceHit:
     """The nearest surface along the ray (unit d) within t_max. ``instanced`` is a compile-time constant."""
-    h = SurfaceHit()
-    q = wp.mesh_query_ray(geo.mesh, o, d, t_max)
-    h.found = q.result
-    h.t = wp.where(q.result, q.t, t_max)
-    h.u = q.u
-    h.v = q.v
-    h.face = q.face
-    h.instance = -1
-    h.normal = q.normal
+    h = bvh_query(geo.bvh, 0, o, d, t_max, False)
     if instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
         i = int(0)
@@ -81,13 +263,14 @@ def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max:
             m = inst.to_object[i]
             ol = wp.transform_point(m, o)
             dl = wp.transform_vector(m, d)
-            qi = wp.mesh_query_ray(inst.mesh_ids[inst.instance_mesh[i]], ol, dl, h.t)
-            if qi.result and qi.t < h.t:
+            qi = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], ol, dl, h.t, False)
+            if qi.found and qi.t < h.t:
                 h.found = True
                 h.t = qi.t
                 h.u = qi.u
                 h.v = qi.v
                 h.face = qi.face
+                h.slot = qi.slot
                 h.instance = i
                 h.normal = wp.normalize(normal_matrix(m) @ qi.normal)
     return h
@@ -96,15 +279,15 @@ def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max:
 @wp.func
 def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, instanced: bool) -> bool:
     """Whether anything lies on the ray before t_max (in units of |d|): shadow rays."""
-    if wp.mesh_query_ray_anyhit(geo.mesh, o, d, t_max):
+    if bvh_query(geo.bvh, 0, o, d, t_max, True).found:
         return True
     if instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
         i = int(0)
         while wp.bvh_query_next(query, i, t_max * wp.length(d)):
             m = inst.to_object[i]
-            if wp.mesh_query_ray_anyhit(inst.mesh_ids[inst.instance_mesh[i]], wp.transform_point(m, o),
-                                        wp.transform_vector(m, d), t_max):
+            if bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], wp.transform_point(m, o),
+                         wp.transform_vector(m, d), t_max, True).found:
                 return True
     return False
 
@@ -123,12 +306,11 @@ def hit_position(geo: Geometry, inst: InstanceSet, h: SurfaceHit):
     """World-space hit point rebuilt from barycentrics, and its error bound (offset.py); for an instance,
     rebuilt in object space and transformed, with the transform's own rounding added."""
     if h.instance < 0:
-        return barycentric_point(geo.points[geo.indices[3 * h.face + 0]], geo.points[geo.indices[3 * h.face + 1]],
-                                 geo.points[geo.indices[3 * h.face + 2]], h.u, h.v)
-    mesh = inst.mesh_ids[inst.instance_mesh[h.instance]]
-    p0 = wp.mesh_get_point(mesh, 3 * h.face + 0)
-    p1 = wp.mesh_get_point(mesh, 3 * h.face + 1)
-    p2 = wp.mesh_get_point(mesh, 3 * h.face + 2)
+        return barycentric_point(geo.bvh.leaf_points[3 * h.slot + 0], geo.bvh.leaf_points[3 * h.slot + 1],
+                                 geo.bvh.leaf_points[3 * h.slot + 2], h.u, h.v)
+    p0 = inst.bvh.leaf_points[3 * h.slot + 0]
+    p1 = inst.bvh.leaf_points[3 * h.slot + 1]
+    p2 = inst.bvh.leaf_points[3 * h.slot + 2]
     pl, el = barycentric_point(p0, p1, p2, h.u, h.v)
     m = inst.to_world[h.instance]
     p = wp.transform_point(m, pl)

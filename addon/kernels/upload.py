@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from .bvh import NODE, FlatBvh, build_bvh, concatenate, leaf_points
 from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
@@ -14,7 +15,7 @@ from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import Materials
 from .light_choice import LightSet
 from .light_tree import LightTree, LightTreeArrays, build_light_tree
-from .traversal import Geometry, InstanceSet
+from .traversal import Geometry, InstanceSet, TriangleBvh
 from .lights import SELECTION_WEIGHTS, LightSelection, build_light_selection
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
 from .scene import Scene
@@ -23,14 +24,15 @@ from .validate import triangle_areas
 
 @dataclass
 class DeviceScene:
-    """A sanitized scene resident on ``device``: geometry with its BVH, materials, lights, world and camera,
+    """A sanitized scene resident on ``device``: geometry with its BVH (bvh.py), materials, lights, world and camera,
     in the structs the integrator takes."""
 
     device: str
     width: int
     height: int
     num_triangles: int
-    mesh: wp.Mesh
+    bvh: FlatBvh
+    """The world mesh's BVH, as laid out on the host (its arrays are in ``geometry``)."""
     geometry: Geometry
     materials: Materials
     light_set: LightSet
@@ -57,6 +59,21 @@ def mesh_leaf_size(device: str, num_triangles: int) -> int | None:
     return SMALL_MESH_LEAF_SIZE["cuda" if str(device).startswith("cuda") else "cpu"]
 
 
+MESH_BVH_BUILDER = {"cpu": "sah", "cuda": None}
+"""Warp's BVH builder for meshes of at most ``SMALL_MESH_TRIANGLES``, per kind of device (None: Warp's default,
+SAH on the CPU and LBVH on CUDA; or "sah", "median", "lbvh", "cubql")."""
+LARGE_MESH_BVH_BUILDER = {"cpu": "cubql", "cuda": None}
+"""The same for larger meshes. Measured on the CPU (``benchmarks/render_npz.py --builder sah cubql``, 160²,
+48 spp, two runs each): cuBQL's tree traces as fast at 1.6 M triangles (million: 0.89-0.92 against 0.90-0.95 M
+samples/s) and its setup is 0.6 s shorter (0.79-0.90 against 1.42-1.56 s), while on small meshes SAH's tree is
+5-13 % faster (cornell 1.43 against 1.35, many_lights 1.72 against 1.50, instanced 0.73 against 0.70)."""
+
+
+def mesh_bvh_builder(device: str, num_triangles: int) -> str | None:
+    kind = "cuda" if str(device).startswith("cuda") else "cpu"
+    return (MESH_BVH_BUILDER if num_triangles <= SMALL_MESH_TRIANGLES else LARGE_MESH_BVH_BUILDER)[kind]
+
+
 def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
     """``a`` as a Warp array on ``device``; an empty ``a`` becomes one element of zeros (Warp needs at least
     one per array). On the CPU it shares numpy's memory instead of copying it (the uploaded arrays are only
@@ -67,9 +84,21 @@ def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
     return wp.array(a, dtype=dtype, device=device, copy=False)
 
 
-def triangle_mesh(points: wp.array, indices: wp.array, device: str) -> wp.Mesh:
-    """A Warp mesh with its BVH (Warp's default builder for the device: SAH on the CPU, LBVH on CUDA)."""
-    return wp.Mesh(points=points, indices=indices, bvh_leaf_size=mesh_leaf_size(device, indices.shape[0] // 3))
+def mesh_bvh(points: wp.array, indices: wp.array) -> FlatBvh:
+    """A mesh's BVH (Warp's ``MESH_BVH_BUILDER``, leaves of ``mesh_leaf_size``), laid out by bvh.py."""
+    device, n = str(points.device), indices.shape[0] // 3
+    return build_bvh(points, indices, mesh_bvh_builder(device, n), mesh_leaf_size(device, n))
+
+
+def upload_triangle_bvh(tree: FlatBvh, points: wp.array, device: str, indices: wp.array | None = None) -> TriangleBvh:
+    """``tree`` on ``device``, its leaves' vertices gathered from ``points`` and ``indices`` (three per
+    triangle), or, without ``indices``, ``points`` those vertices already (three per leaf slot)."""
+    b = TriangleBvh()
+    b.nodes = wp.array(tree.nodes, dtype=NODE, device=device)
+    b.children = device_array(tree.children, wp.vec2i, device)
+    b.leaf_triangles = device_array(tree.leaf_triangles, wp.int32, device)
+    b.leaf_points = points if indices is None else leaf_points(points, indices, b.leaf_triangles)
+    return b
 
 
 def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceScene:
@@ -92,10 +121,10 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
 
     points = device_array(verts, wp.vec3, device)
     indices = device_array(flat, wp.int32, device)
-    mesh = triangle_mesh(points, indices, device)
+    world_bvh = mesh_bvh(points, indices)
 
     geo = Geometry()
-    geo.mesh = mesh.id
+    geo.bvh = upload_triangle_bvh(world_bvh, points, device, indices)
     geo.points = points
     geo.indices = indices
     smooth = scene.corner_normals is not None or scene.instances.corner_normals is not None
@@ -142,7 +171,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
         width=scene.width,
         height=scene.height,
         num_triangles=len(tris),
-        mesh=mesh,
+        bvh=world_bvh,
         geometry=geo,
         materials=mats,
         light_set=ls,
@@ -288,24 +317,30 @@ def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceSet, list]:
-    """One Warp mesh per unique mesh, the instance transforms both ways, and a BVH over instance bounds."""
+    """Each unique mesh's BVH (one TriangleBvh for all), the instance transforms both ways, and a BVH over
+    instance bounds."""
     I = scene.instances
     s = InstanceSet()
     keep: list = []
 
-    mesh_ids, lowers, uppers = [], [], []
+    trees, corners, lowers, uppers = [], [], [], []
     for m in range(I.num_meshes):
         v = I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]]
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
         if not len(t):  # every triangle was dropped: a zero-area stand-in that nothing hits
             v, t = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32)
-        mesh = triangle_mesh(device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device), device)
-        keep.append(mesh)
-        mesh_ids.append(mesh.id)
+        trees.append(mesh_bvh(device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)))
+        corners.append(v[t[trees[-1].leaf_triangles]].reshape(-1, 3))
         lowers.append(v.min(axis=0))
         uppers.append(v.max(axis=0))
+    if not trees:  # no instances: a stand-in tree that nothing reaches (the top level is empty)
+        corners = [np.zeros((3, 3), np.float32)]
+        stand_in = device_array(np.arange(3, dtype=np.int32), wp.int32, device)
+        trees = [mesh_bvh(device_array(corners[0], wp.vec3, device), stand_in)]
+    tree, roots = concatenate(trees)
     s.count = len(I)
-    s.mesh_ids = wp.array(np.array(mesh_ids or [0], np.uint64), dtype=wp.uint64, device=device)
+    s.bvh = upload_triangle_bvh(tree, device_array(np.concatenate(corners), wp.vec3, device), device)
+    s.mesh_root = device_array(roots, wp.int32, device)
     s.mesh_triangle_start = device_array(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32, device)
     s.instance_mesh = device_array(I.instance_mesh, wp.int32, device)
     to_world = I.instance_transform.astype(np.float64)

@@ -1,0 +1,202 @@
+"""A triangle mesh's BVH in the layout our traversal reads (traversal.py): Warp builds the tree, we lay it out.
+
+Warp's builders are fast native code (SAH on the CPU; LBVH or cuBQL on a GPU), but its traversal
+(``mesh_query_ray``) reads each child's box from two arrays, looks each triangle up through two index arrays,
+and recomputes the watertight test's per-ray constants for every triangle. So the tree Warp builds is read
+back from Warp's native ``struct BVH`` (``warp/native/bvh.h`` of the pinned Warp 1.19: nodes are two 16-byte
+halves, lower and upper, each three floats and a 31-bit index with a leaf bit) and laid out as a BVH2 with
+both child boxes in the parent, one 48-byte read per visited inner node (Aila and Laine, "Understanding the
+Efficiency of Ray Traversal on GPUs", HPG 2009), the triangles' vertices copied in leaf order.
+
+The read is checked, so that a Warp whose layout differs fails loudly instead of losing hits: every triangle
+sits in exactly one leaf, every child box lies inside its parent's, and the tree fits the traversal's stack.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+NODE = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
+"""An inner node's two child boxes: rows x, y, z of (lower 0, upper 0, lower 1, upper 1)."""
+STACK_SIZE = 32
+"""Entries of the traversal's stack (traversal.py); a tree deeper than this is refused."""
+MAX_LEAF = 7
+"""Most triangles in a leaf: a leaf reference holds its count in 3 bits."""
+LAYOUT_ERROR = "Warp's BVH is not in the layout warptrace reads (warp-lang 1.19.0 is the one it pins)"
+EMPTY_BOX = 3.0e38
+"""The missing second child of a root that is a leaf gets the box [EMPTY_BOX, -EMPTY_BOX], which no ray meets."""
+
+
+@dataclass
+class FlatBvh:
+    """A BVH2 over a mesh's triangles. ``children[n]`` are inner node n's two children: >= 0 an inner node,
+    < 0 a leaf ``-(start * 8 + count) - 1`` of ``count`` triangles from leaf slot ``start``; node 0 is the
+    root."""
+
+    nodes: np.ndarray
+    """(n, 3, 4) float32, in the layout of :data:`NODE`."""
+    children: np.ndarray
+    """(n, 2) int32."""
+    leaf_triangles: np.ndarray
+    """(m,) int32: the mesh triangle in each leaf slot."""
+    depth: int
+    """Inner nodes on the longest path from the root."""
+    build_seconds: float
+    """Warp's build alone (the layout's seconds are the rest)."""
+
+
+class _NativeBvh(ctypes.Structure):
+    """The head of Warp 1.19's ``struct BVH``, as far as the root."""
+
+    _fields_ = [("node_lowers", ctypes.c_uint64), ("node_uppers", ctypes.c_uint64),
+                ("node_parents", ctypes.c_uint64), ("node_counts", ctypes.c_uint64),
+                ("primitive_indices", ctypes.c_uint64), ("max_depth", ctypes.c_int), ("max_nodes", ctypes.c_int),
+                ("num_nodes", ctypes.c_int), ("num_leaf_nodes", ctypes.c_int), ("root", ctypes.c_uint64)]
+
+
+def _read(ptr: int, dtype, count: int, device: str) -> np.ndarray:
+    """``count`` elements at ``ptr`` (host or device memory), copied into numpy (Warp frees them with the
+    BVH)."""
+    n_bytes = count * np.dtype(dtype).itemsize
+    raw = wp.array(ptr=ptr, dtype=wp.uint8, shape=(n_bytes,), device=device, copy=False)
+    return (raw.numpy().copy() if raw.device.is_cpu else raw.numpy()).view(dtype)
+
+
+@wp.kernel(enable_backward=False)
+def triangle_boxes(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
+                   lowers: wp.array(dtype=wp.vec3), uppers: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    a = points[indices[3 * i]]
+    b = points[indices[3 * i + 1]]
+    c = points[indices[3 * i + 2]]
+    lowers[i] = wp.min(wp.min(a, b), c)
+    uppers[i] = wp.max(wp.max(a, b), c)
+
+
+@wp.kernel(enable_backward=False)
+def gather_leaf_points(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
+                       leaf_triangles: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.vec3)):
+    k = wp.tid()
+    tri = leaf_triangles[k // 3]
+    out[k] = points[indices[3 * tri + k % 3]]
+
+
+def leaf_points(points: wp.array, indices: wp.array, leaf_triangles: wp.array) -> wp.array:
+    """The three vertices of each leaf slot's triangle, in leaf order (on the arrays' device)."""
+    out = wp.empty(3 * leaf_triangles.shape[0], dtype=wp.vec3, device=points.device)
+    wp.launch(gather_leaf_points, out.shape[0], [points, indices, leaf_triangles, out], device=points.device)
+    return out
+
+
+def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
+              leaf_size: int | None = None) -> FlatBvh:
+    """Warp's BVH over the boxes of the triangles (``indices``, three per triangle, into ``points``), built
+    on the arrays' device by ``builder`` (None: Warp's default for the device) with leaves of at most
+    ``leaf_size`` triangles (None: 4), laid out as a :class:`FlatBvh`."""
+    device = str(points.device)
+    num_triangles = indices.shape[0] // 3
+    lowers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
+    uppers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
+    wp.launch(triangle_boxes, num_triangles, [points, indices, lowers, uppers], device=device)
+    t0 = time.perf_counter()
+    bvh = wp.Bvh(lowers, uppers, constructor=builder, leaf_size=leaf_size or 4)
+    wp.synchronize_device(device)
+    seconds = time.perf_counter() - t0
+    head = _NativeBvh.from_buffer_copy(_read(bvh.id, np.uint8, ctypes.sizeof(_NativeBvh), device).tobytes())
+    prims = _read(head.primitive_indices, np.int32, num_triangles, device)
+    root = int(_read(head.root, np.int32, 1, device)[0])
+    # Top-down builders fill the first num_nodes slots; others may use any of max_nodes: read those only then.
+    for n in dict.fromkeys((head.num_nodes, head.max_nodes)):
+        lo_raw = _read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4)
+        hi_raw = _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4)
+        try:
+            return _layout(lo_raw, hi_raw, prims, root, num_triangles, seconds)
+        except IndexError:
+            if n == head.max_nodes:
+                raise RuntimeError(LAYOUT_ERROR) from None
+    raise RuntimeError(LAYOUT_ERROR)
+
+
+def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int, num_triangles: int,
+            seconds: float) -> FlatBvh:
+    """Warp's node halves (n, 4) uint32 as a FlatBvh: inner nodes renumbered in the order a breadth-first walk
+    from the root meets them (the root is 0, and the upper levels, which every ray reads, sit together)."""
+    n = len(lo_raw)
+    box_lo = lo_raw[:, :3].view(np.float32)
+    box_hi = hi_raw[:, :3].view(np.float32)
+    leaf = (lo_raw[:, 3] >> 31) == 1
+    a = (lo_raw[:, 3] & 0x7FFFFFFF).view(np.int32)  # left child, or first leaf slot
+    b = (hi_raw[:, 3] & 0x7FFFFFFF).view(np.int32)  # right child, or one past the last
+    error = LAYOUT_ERROR
+    if not 0 <= root < n:
+        raise IndexError(root)
+    # The nodes reachable from the root (the arrays may hold unused slots), level by level.
+    order, frontier, depth = [], np.array([root]), 0
+    seen = np.zeros(n, bool)
+    while len(frontier):
+        if np.any(seen[frontier]):
+            raise RuntimeError(error)
+        seen[frontier] = True
+        inner = frontier[~leaf[frontier]]
+        if len(inner):
+            depth += 1
+            order.append(inner)
+        frontier = np.concatenate([a[inner], b[inner]])
+        if len(frontier) and frontier.max() >= n:
+            raise IndexError(int(frontier.max()))  # a slot beyond those read
+    leaves = np.flatnonzero(seen & leaf)
+    counts = b[leaves] - a[leaves]
+    if len(leaves) == 0 or counts.min() < 1 or counts.max() > MAX_LEAF or b[leaves].max() > num_triangles:
+        raise RuntimeError(error)
+    slots = np.repeat(a[leaves], counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+    covered = np.bincount(prims[slots], minlength=num_triangles) if len(slots) else np.zeros(num_triangles)
+    if len(slots) != num_triangles or np.any(covered != 1):
+        raise RuntimeError(error)
+    if depth > STACK_SIZE:
+        raise RuntimeError(f"the BVH is {depth} levels deep, more than the traversal's stack of {STACK_SIZE}")
+    ref = np.zeros(n, np.int32)
+    ref[leaves] = -(a[leaves] * 8 + counts) - 1
+    if not order:  # the root is a leaf: one node whose second child is empty
+        nodes = np.zeros((1, 3, 4), np.float32)
+        nodes[0, :, 0], nodes[0, :, 1] = box_lo[root], box_hi[root]
+        nodes[0, :, 2], nodes[0, :, 3] = EMPTY_BOX, -EMPTY_BOX
+        return FlatBvh(nodes, np.array([[ref[root], ref[root]]], np.int32), prims.astype(np.int32), 0, seconds)
+    inner = np.concatenate(order)
+    ref[inner] = np.arange(len(inner), dtype=np.int32)
+    left, right = a[inner], b[inner]
+    # Warp's boxes may be padded; a child's box must still lie inside its parent's (checked on a sample of
+    # nodes: it tests that the floats are read where they are).
+    check = inner[:: max(1, len(inner) // 4096)]
+    for child in (a[check], b[check]):
+        slack = 1e-5 * np.maximum(np.abs(box_lo[check]), np.abs(box_hi[check])) + 1e-30
+        if np.any(box_lo[child] < box_lo[check] - slack) or np.any(box_hi[child] > box_hi[check] + slack):
+            raise RuntimeError(error)
+    nodes = np.empty((len(inner), 3, 4), np.float32)
+    nodes[:, :, 0] = box_lo[left]
+    nodes[:, :, 1] = box_hi[left]
+    nodes[:, :, 2] = box_lo[right]
+    nodes[:, :, 3] = box_hi[right]
+    return FlatBvh(nodes, np.stack([ref[left], ref[right]], 1), prims.astype(np.int32), depth, seconds)
+
+
+def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
+    """Several meshes' trees as one (node and leaf-slot references moved by the trees before each), and each
+    tree's root node in it; leaf triangles keep their own mesh's numbering."""
+    node_start = np.cumsum([0] + [len(t.nodes) for t in trees])
+    slot_start = np.cumsum([0] + [len(t.leaf_triangles) for t in trees])
+    children = []
+    for tree, n0, s0 in zip(trees, node_start, slot_start):
+        c = tree.children.astype(np.int64)
+        # an inner node moves by n0; a leaf -(start * 8 + count) - 1 by s0 slots, that is by -8 s0
+        children.append(np.where(c >= 0, c + n0, c - 8 * s0))
+    if slot_start[-1] * 8 >= 2**31:
+        raise RuntimeError("too many instanced triangles for the BVH's 32-bit leaf references")
+    flat = FlatBvh(np.concatenate([t.nodes for t in trees]), np.concatenate(children).astype(np.int32),
+                   np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees),
+                   sum(t.build_seconds for t in trees))
+    return flat, node_start[:-1].astype(np.int32)
