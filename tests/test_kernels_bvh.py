@@ -34,12 +34,13 @@ def any_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dty
     found[i] = wp.where(bvh_query(geo.bvh, 0, origins[i], dirs[i], t_max[i], True).found, 1, 0)
 
 
-def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None) -> Geometry:
+def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
+             leaf_size: int | None = None) -> Geometry:
     """The arrays of the renderer's Geometry that the traversal reads, for Warp's ``builder`` tree."""
     points = wp.array(v, dtype=wp.vec3, device=device)
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
     geo = Geometry()
-    geo.bvh = upload_triangle_bvh(build_bvh(points, indices, builder), points, device, indices)
+    geo.bvh = upload_triangle_bvh(build_bvh(points, indices, builder, leaf_size), points, device, indices)
     return geo
 
 
@@ -107,8 +108,10 @@ def test_pathological_bvh_loses_no_hits(device, shape):
     origins, dirs = rays_at_centroids(v, t, 400, seed=1)
     expected = brute_force(v, t, origins, dirs)
     assert np.all(np.isfinite(expected)), "the oracle itself missed a centroid"
-    for builder in builders_for(device):
-        geo = geometry(v, t, device, builder)
+    # Leaves of 12 triangles too: more than the renderer uses, as Warp's builders make where they stop
+    # splitting at the stack's depth.
+    for builder, leaf_size in [(b, None) for b in builders_for(device)] + [(None, 12)]:
+        geo = geometry(v, t, device, builder, leaf_size)
         faces = wp.empty(len(origins), dtype=wp.int32, device=device)
         ts = wp.empty(len(origins), dtype=float, device=device)
         wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
@@ -130,8 +133,8 @@ def test_pathological_bvh_loses_no_hits(device, shape):
                                                       found], device=device)
             wrong = int(np.sum(found.numpy() != want))
             assert wrong == 0, f"{shape}, builder {builder or 'default'}: {wrong} shadow rays wrong at {factor} t"
-        print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'} on {device}: "
-              f"0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}; shadow rays right")
+        print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'}, leaves of "
+              f"{leaf_size or 4} on {device}: 0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}; shadow rays right")
 
 
 def test_rays_through_shared_edges_and_vertices_hit(device):

@@ -25,8 +25,6 @@ NODE = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
 """An inner node's two child boxes: rows x, y, z of (lower 0, upper 0, lower 1, upper 1)."""
 STACK_SIZE = 32
 """Entries of the traversal's stack (traversal.py); a tree deeper than this is refused."""
-MAX_LEAF = 7
-"""Most triangles in a leaf: a leaf reference holds its count in 3 bits."""
 LAYOUT_ERROR = "Warp's BVH is not in the layout warptrace reads (warp-lang 1.19.0 is the one it pins)"
 EMPTY_BOX = 3.0e38
 """The missing second child of a root that is a leaf gets the box [EMPTY_BOX, -EMPTY_BOX], which no ray meets."""
@@ -34,14 +32,14 @@ EMPTY_BOX = 3.0e38
 
 @dataclass
 class FlatBvh:
-    """A BVH2 over a mesh's triangles. ``children[n]`` are inner node n's two children: >= 0 an inner node,
-    < 0 a leaf ``-(start * 8 + count) - 1`` of ``count`` triangles from leaf slot ``start``; node 0 is the
-    root."""
+    """A BVH2 over a mesh's triangles; node 0 is the root. ``children[n]`` are inner node n's two children
+    and their triangle counts: a child >= 0 is an inner node (count 0), a child < 0 a leaf ``-start - 1`` of
+    that many triangles from leaf slot ``start``."""
 
     nodes: np.ndarray
     """(n, 3, 4) float32, in the layout of :data:`NODE`."""
     children: np.ndarray
-    """(n, 2) int32."""
+    """(n, 4) int32: child 0, child 1, count 0, count 1."""
     leaf_triangles: np.ndarray
     """(m,) int32: the mesh triangle in each leaf slot."""
     depth: int
@@ -115,58 +113,80 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
         lo_raw = _read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4)
         hi_raw = _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4)
         try:
-            return _layout(lo_raw, hi_raw, prims, root, num_triangles, seconds)
+            return _layout(lo_raw, hi_raw, prims, root, num_triangles, head.max_depth, seconds)
         except IndexError:
             if n == head.max_nodes:
                 raise RuntimeError(LAYOUT_ERROR) from None
     raise RuntimeError(LAYOUT_ERROR)
 
 
+def _reachable(leaf: np.ndarray, a: np.ndarray, b: np.ndarray, root: int) -> tuple[np.ndarray, int]:
+    """The nodes a walk from the root meets, and the inner levels on its longest path: a breadth-first walk,
+    level by level (Warp's LBVH leaves nodes under its packed leaves that no walk reaches)."""
+    n = len(leaf)
+    seen = np.zeros(n, bool)
+    frontier, depth = np.array([root]), 0
+    while len(frontier):
+        if np.any(seen[frontier]):
+            raise RuntimeError(LAYOUT_ERROR)
+        seen[frontier] = True
+        inner = frontier[~leaf[frontier]]
+        depth += bool(len(inner))
+        frontier = np.concatenate([a[inner], b[inner]])
+        if len(frontier) and (frontier.min() < 0 or frontier.max() >= n):
+            raise IndexError(int(frontier.max()))  # a slot beyond those read
+    return seen, depth
+
+
 def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int, num_triangles: int,
-            seconds: float) -> FlatBvh:
-    """Warp's node halves (n, 4) uint32 as a FlatBvh: inner nodes renumbered in the order a breadth-first walk
-    from the root meets them (the root is 0, and the upper levels, which every ray reads, sit together)."""
+            warp_depth: int, seconds: float) -> FlatBvh:
+    """Warp's node halves (n, 4) uint32 as a FlatBvh: its inner nodes in Warp's order, the root moved first.
+
+    A tree whose nodes are exactly the n read (every node but the root the child of one inner node, as Warp's
+    top-down builders and cuBQL leave them) is taken whole, with Warp's own depth; any other (LBVH) is walked
+    from the root for the nodes in use and its depth."""
     n = len(lo_raw)
     box_lo = lo_raw[:, :3].view(np.float32)
     box_hi = hi_raw[:, :3].view(np.float32)
     leaf = (lo_raw[:, 3] >> 31) == 1
     a = (lo_raw[:, 3] & 0x7FFFFFFF).view(np.int32)  # left child, or first leaf slot
     b = (hi_raw[:, 3] & 0x7FFFFFFF).view(np.int32)  # right child, or one past the last
-    error = LAYOUT_ERROR
     if not 0 <= root < n:
         raise IndexError(root)
-    # The nodes reachable from the root (the arrays may hold unused slots), level by level.
-    order, frontier, depth = [], np.array([root]), 0
-    seen = np.zeros(n, bool)
-    while len(frontier):
-        if np.any(seen[frontier]):
-            raise RuntimeError(error)
-        seen[frontier] = True
-        inner = frontier[~leaf[frontier]]
-        if len(inner):
-            depth += 1
-            order.append(inner)
-        frontier = np.concatenate([a[inner], b[inner]])
-        if len(frontier) and frontier.max() >= n:
-            raise IndexError(int(frontier.max()))  # a slot beyond those read
-    leaves = np.flatnonzero(seen & leaf)
+    inner = np.flatnonzero(~leaf)
+    kids = np.concatenate([a[inner], b[inner]])
+    if len(kids) and (kids.min() < 0 or kids.max() >= n):
+        raise IndexError(int(kids.max()))
+    parents = np.bincount(kids, minlength=n)
+    parents[root] += 1
+    if np.all(parents == 1):
+        depth = warp_depth
+    else:
+        seen, depth = _reachable(leaf, a, b, root)
+        inner = np.flatnonzero(seen & ~leaf)
+        leaf = leaf & seen
+    leaves = np.flatnonzero(leaf)
     counts = b[leaves] - a[leaves]
-    if len(leaves) == 0 or counts.min() < 1 or counts.max() > MAX_LEAF or b[leaves].max() > num_triangles:
-        raise RuntimeError(error)
+    if len(leaves) == 0 or counts.min() < 1 or b[leaves].max() > num_triangles:
+        raise RuntimeError(LAYOUT_ERROR)
     slots = np.repeat(a[leaves], counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
-    covered = np.bincount(prims[slots], minlength=num_triangles) if len(slots) else np.zeros(num_triangles)
-    if len(slots) != num_triangles or np.any(covered != 1):
-        raise RuntimeError(error)
+    if len(slots) != num_triangles or np.any(np.bincount(prims[slots], minlength=num_triangles) != 1):
+        raise RuntimeError(LAYOUT_ERROR)
     if depth > STACK_SIZE:
         raise RuntimeError(f"the BVH is {depth} levels deep, more than the traversal's stack of {STACK_SIZE}")
+    # references: an inner node its new index, a leaf -(first slot) - 1 (its count beside it)
     ref = np.zeros(n, np.int32)
-    ref[leaves] = -(a[leaves] * 8 + counts) - 1
-    if not order:  # the root is a leaf: one node whose second child is empty
+    ref[leaves] = -a[leaves] - 1
+    count = np.zeros(n, np.int32)
+    count[leaves] = counts
+    if not len(inner):  # the root is a leaf: one node whose second child is empty
         nodes = np.zeros((1, 3, 4), np.float32)
         nodes[0, :, 0], nodes[0, :, 1] = box_lo[root], box_hi[root]
         nodes[0, :, 2], nodes[0, :, 3] = EMPTY_BOX, -EMPTY_BOX
-        return FlatBvh(nodes, np.array([[ref[root], ref[root]]], np.int32), prims.astype(np.int32), 0, seconds)
-    inner = np.concatenate(order)
+        children = np.array([[ref[root], ref[root], count[root], 0]], np.int32)
+        return FlatBvh(nodes, children, prims.astype(np.int32), 0, seconds)
+    first = np.flatnonzero(inner == root)[0]
+    inner[[0, first]] = inner[[first, 0]]
     ref[inner] = np.arange(len(inner), dtype=np.int32)
     left, right = a[inner], b[inner]
     # Warp's boxes may be padded; a child's box must still lie inside its parent's (checked on a sample of
@@ -175,13 +195,14 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     for child in (a[check], b[check]):
         slack = 1e-5 * np.maximum(np.abs(box_lo[check]), np.abs(box_hi[check])) + 1e-30
         if np.any(box_lo[child] < box_lo[check] - slack) or np.any(box_hi[child] > box_hi[check] + slack):
-            raise RuntimeError(error)
+            raise RuntimeError(LAYOUT_ERROR)
     nodes = np.empty((len(inner), 3, 4), np.float32)
     nodes[:, :, 0] = box_lo[left]
     nodes[:, :, 1] = box_hi[left]
     nodes[:, :, 2] = box_lo[right]
     nodes[:, :, 3] = box_hi[right]
-    return FlatBvh(nodes, np.stack([ref[left], ref[right]], 1), prims.astype(np.int32), depth, seconds)
+    children = np.stack([ref[left], ref[right], count[left], count[right]], 1)
+    return FlatBvh(nodes, children, prims.astype(np.int32), depth, seconds)
 
 
 def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
@@ -192,10 +213,11 @@ def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
     children = []
     for tree, n0, s0 in zip(trees, node_start, slot_start):
         c = tree.children.astype(np.int64)
-        # an inner node moves by n0; a leaf -(start * 8 + count) - 1 by s0 slots, that is by -8 s0
-        children.append(np.where(c >= 0, c + n0, c - 8 * s0))
-    if slot_start[-1] * 8 >= 2**31:
-        raise RuntimeError("too many instanced triangles for the BVH's 32-bit leaf references")
+        # an inner node moves by n0, a leaf -(first slot) - 1 by s0 slots; counts stay
+        c[:, :2] = np.where(c[:, :2] >= 0, c[:, :2] + n0, c[:, :2] - s0)
+        children.append(c)
+    if max(node_start[-1], slot_start[-1]) >= 2**31:
+        raise RuntimeError("too many instanced triangles for the BVH's 32-bit references")
     flat = FlatBvh(np.concatenate([t.nodes for t in trees]), np.concatenate(children).astype(np.int32),
                    np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees),
                    sum(t.build_seconds for t in trees))

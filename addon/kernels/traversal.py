@@ -23,7 +23,8 @@ MISS = wp.constant(1.0e38)
 class TriangleBvh:
     """One or more meshes' trees (bvh.FlatBvh, concatenated: each mesh's root is a node index)."""
     nodes: wp.array(dtype=NODE)
-    children: wp.array(dtype=wp.vec2i)
+    children: wp.array(dtype=wp.vec4i)
+    """Per inner node: child 0, child 1 (>= 0 an inner node, < 0 a leaf -(first slot) - 1), their counts."""
     leaf_points: wp.array(dtype=wp.vec3)
     """Three vertices per leaf slot, so that a leaf's triangles are read without lookups."""
     leaf_triangles: wp.array(dtype=wp.int32)
@@ -196,17 +197,20 @@ def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, t_m
 
 @wp.func
 def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool) -> SurfaceHit:
-    """The nearest triangle of the mesh whose tree starts at node ``root``, along o + t d, t in [0, t_max),
-    or with ``any_hit`` the first one found (``instance`` is left -1). A BVH2 walk, the nearer child first, the
-    farther one on a stack (Aila and Laine 2009)."""
+    """The nearest triangle of the mesh whose tree starts at inner node ``root``, along o + t d, t in
+    [0, t_max), or with ``any_hit`` the first one found (``instance`` is left -1).
+
+    A BVH2 walk (Aila and Laine 2009): both child boxes of an inner node are tested, the nearer child is taken
+    next and the farther one goes onto a stack (with its triangle count, if it is a leaf)."""
     r = shear_ray(o, d)
     h = SurfaceHit()
     h.t = t_max
     h.instance = -1
-    slot = int(-1)
     stack = wp.vector(length=STACK_SIZE, dtype=wp.int32)
+    stack_count = wp.vector(length=STACK_SIZE, dtype=wp.int32)
     depth = int(0)
     node = root
+    count = int(0)
     while True:
         if node >= 0:
             m = bvh.nodes[node]
@@ -214,21 +218,24 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
             t1 = box_entry(wp.vec3(m[0, 2], m[1, 2], m[2, 2]), wp.vec3(m[0, 3], m[1, 3], m[2, 3]), r, h.t)
             kids = bvh.children[node]
             if t0 < MISS and t1 < MISS:
-                near = wp.where(t0 <= t1, kids[0], kids[1])
-                stack[depth] = wp.where(t0 <= t1, kids[1], kids[0])
+                near = wp.where(t0 <= t1, 0, 1)
+                stack[depth] = kids[1 - near]
+                stack_count[depth] = kids[3 - near]
                 depth += 1
-                node = near
+                node = kids[near]
+                count = kids[2 + near]
                 continue
             if t0 < MISS:
                 node = kids[0]
+                count = kids[2]
                 continue
             if t1 < MISS:
                 node = kids[1]
+                count = kids[3]
                 continue
         else:
-            code = -node - 1
-            start = code >> 3
-            for k in range(start, start + (code & 7)):
+            first = -node - 1
+            for k in range(first, first + count):
                 tri = intersect_triangle(r, bvh.leaf_points[3 * k], bvh.leaf_points[3 * k + 1],
                                          bvh.leaf_points[3 * k + 2], h.t)
                 if tri.t >= 0.0:
@@ -236,18 +243,18 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
                     h.t = tri.t
                     h.u = tri.u
                     h.v = tri.v
-                    slot = k
+                    h.slot = k
             if any_hit and h.found:
                 return h
         if depth == 0:
             break
         depth -= 1
         node = stack[depth]
+        count = stack_count[depth]
     if h.found:
-        h.slot = slot
-        h.face = bvh.leaf_triangles[slot]
-        p0 = bvh.leaf_points[3 * slot]
-        h.normal = wp.normalize(wp.cross(bvh.leaf_points[3 * slot + 1] - p0, bvh.leaf_points[3 * slot + 2] - p0))
+        h.face = bvh.leaf_triangles[h.slot]
+        p0 = bvh.leaf_points[3 * h.slot]
+        h.normal = wp.normalize(wp.cross(bvh.leaf_points[3 * h.slot + 1] - p0, bvh.leaf_points[3 * h.slot + 2] - p0))
     return h
 
 

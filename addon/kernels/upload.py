@@ -95,7 +95,7 @@ def upload_triangle_bvh(tree: FlatBvh, points: wp.array, device: str, indices: w
     triangle), or, without ``indices``, ``points`` those vertices already (three per leaf slot)."""
     b = TriangleBvh()
     b.nodes = wp.array(tree.nodes, dtype=NODE, device=device)
-    b.children = device_array(tree.children, wp.vec2i, device)
+    b.children = device_array(tree.children, wp.vec4i, device)
     b.leaf_triangles = device_array(tree.leaf_triangles, wp.int32, device)
     b.leaf_points = points if indices is None else leaf_points(points, indices, b.leaf_triangles)
     return b
