@@ -11,7 +11,8 @@
 #                                      Warp builder and leaf size (benchmarks/bvh2_experiment.py), and the renderer
 #                                      per Warp builder (SCENES: the .npz files, default every bench scene)
 #   benchmarks/device_run.sh ab        each scene (SCENES) rendered by an older checkout (OLD, a .gpu/old_* folder) and
-#                                      by this one, in turn, same card, same samples (1024², 256 spp)
+#                                      by this one with each of Warp's BVH builders (BUILDERS), same card, same
+#                                      samples (1024², 256 spp)
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
 # Needs .gpu/ (ignored): cornell_box.npz (in the format of old_*/ too, for their runs), bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
@@ -83,7 +84,7 @@ ab)
     (cd "${OLD:-.gpu/old_0c12295}" && python3 benchmarks/render_npz.py "$OLDPWD/$s" --device cuda:0 --samples 256 \
       --size 1024 --json "$OUT/ab_old.jsonl" | sed "s/^/OLD /")
     python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --json "$OUT/ab_new.jsonl" \
-      | sed 's/^/NEW /'
+      --builder ${BUILDERS:-lbvh sah cubql} | sed 's/^/NEW /'
   done
   ;;
 compare)

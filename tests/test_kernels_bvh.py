@@ -165,3 +165,60 @@ def test_rays_through_shared_edges_and_vertices_hit(device):
     missed = int(np.sum(faces.numpy() < 0))
     assert missed == 0, f"{missed} of {len(origins)} rays through shared edges or vertices went through the grid"
     print(f"\nMEASURED watertight grid on {device}: 0 of {len(origins)} rays through edges and vertices missed")
+
+
+def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
+    """A tree laid out as Warp's LBVH leaves it (a subtree muted under a packed leaf, its nodes unreachable),
+    made here from a SAH tree by turning the root's larger child into one leaf of its whole subtree: bvh.py walks
+    it from the root for the nodes in use, and the traversal finds every hit through the big leaf."""
+    from addon.kernels import bvh as bvh_module
+
+    init_warp()
+    v, t = stacked(300)
+    origins, dirs = rays_at_centroids(v, t, 200, seed=2)
+    expected = brute_force(v, t, origins, dirs)
+    points = wp.array(v, dtype=wp.vec3, device="cpu")
+    indices = wp.array(t.reshape(-1), dtype=wp.int32, device="cpu")
+    lowers, uppers = wp.empty(len(t), dtype=wp.vec3), wp.empty(len(t), dtype=wp.vec3)
+    wp.launch(bvh_module.triangle_boxes, len(t), [points, indices, lowers, uppers], device="cpu")
+    native = wp.Bvh(lowers, uppers, constructor="sah", leaf_size=2)
+    import ctypes
+    head = bvh_module._NativeBvh.from_buffer_copy(
+        bvh_module._read(native.id, np.uint8, ctypes.sizeof(bvh_module._NativeBvh), "cpu").tobytes())
+    n = head.num_nodes
+    lo = bvh_module._read(head.node_lowers, np.uint32, 4 * n, "cpu").reshape(n, 4).copy()
+    hi = bvh_module._read(head.node_uppers, np.uint32, 4 * n, "cpu").reshape(n, 4).copy()
+    prims = bvh_module._read(head.primitive_indices, np.int32, len(t), "cpu")
+    root = int(bvh_module._read(head.root, np.int32, 1, "cpu")[0])
+    def leaf_slots(node: int) -> tuple[int, int]:
+        """The slots a subtree's leaves cover (contiguous in a top-down tree)."""
+        stack, first, last = [node], len(t), 0
+        while stack:
+            k = stack.pop()
+            if lo[k, 3] >> 31:
+                first, last = min(first, int(lo[k, 3] & 0x7FFFFFFF)), max(last, int(hi[k, 3] & 0x7FFFFFFF))
+            else:
+                stack += [int(lo[k, 3] & 0x7FFFFFFF), int(hi[k, 3] & 0x7FFFFFFF)]
+        return first, last
+
+    # the root's larger child
+    child = max((int(lo[root, 3] & 0x7FFFFFFF), int(hi[root, 3] & 0x7FFFFFFF)),
+                key=lambda c: leaf_slots(c)[1] - leaf_slots(c)[0])
+    first, last = leaf_slots(child)
+    assert last - first > 8, "the muted subtree should hold a big leaf"
+    lo[child, 3] = (1 << 31) | first
+    hi[child, 3] = (hi[child, 3] & 0x80000000) | last
+    tree = bvh_module._layout(lo, hi, prims, root, len(t), head.max_depth, 0.0)
+    assert len(tree.nodes) < n // 2, "the muted nodes are dropped"
+    geo = Geometry()
+    pts, idx = wp.array(v, dtype=wp.vec3, device=device), wp.array(t.reshape(-1), dtype=wp.int32, device=device)
+    geo.bvh = upload_triangle_bvh(tree, pts, device, idx)
+    faces = wp.empty(len(origins), dtype=wp.int32, device=device)
+    ts = wp.empty(len(origins), dtype=float, device=device)
+    wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
+                                                  wp.array(dirs, dtype=wp.vec3, device=device), faces, ts],
+              device=device)
+    rel = np.abs(ts.numpy().astype(np.float64) - expected) / expected
+    assert np.all(faces.numpy() >= 0) and np.all(rel < 1e-4), f"max rel {rel.max()}"
+    print(f"\nMEASURED LBVH-like tree ({n} nodes, a leaf of {last - first} triangles) on {device}: "
+          f"{len(tree.nodes)} inner nodes kept, 0 of {len(origins)} hits lost")

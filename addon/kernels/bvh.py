@@ -109,7 +109,7 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
     prims = _read(head.primitive_indices, np.int32, num_triangles, device)
     root = int(_read(head.root, np.int32, 1, device)[0])
     # Top-down builders fill the first num_nodes slots; others may use any of max_nodes: read those only then.
-    for n in dict.fromkeys((head.num_nodes, head.max_nodes)):
+    for n in dict.fromkeys(n for n in (head.num_nodes, head.max_nodes) if n > 0):
         lo_raw = _read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4)
         hi_raw = _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4)
         try:
@@ -155,11 +155,12 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         raise IndexError(root)
     inner = np.flatnonzero(~leaf)
     kids = np.concatenate([a[inner], b[inner]])
-    if len(kids) and (kids.min() < 0 or kids.max() >= n):
-        raise IndexError(int(kids.max()))
-    parents = np.bincount(kids, minlength=n)
-    parents[root] += 1
-    if np.all(parents == 1):
+    compact = not len(kids) or kids.max() < n
+    if compact:
+        parents = np.bincount(kids, minlength=n)
+        parents[root] += 1
+        compact = bool(np.all(parents == 1))
+    if compact:
         depth = warp_depth
     else:
         seen, depth = _reachable(leaf, a, b, root)
