@@ -134,7 +134,8 @@ def test_pathological_bvh_loses_no_hits(device, shape):
             wrong = int(np.sum(found.numpy() != want))
             assert wrong == 0, f"{shape}, builder {builder or 'default'}: {wrong} shadow rays wrong at {factor} t"
         print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'}, leaves of "
-              f"{leaf_size or 4} on {device}: 0 of {len(origins)} hits lost, largest relative t error {rel.max():.1e}; shadow rays right")
+              f"{leaf_size or 4} on {device}: 0 of {len(origins)} hits lost, largest relative t error "
+              f"{rel.max():.1e}; shadow rays right")
 
 
 def test_rays_through_shared_edges_and_vertices_hit(device):
