@@ -49,12 +49,18 @@ class FlatBvh:
 
 
 class _NativeBvh(ctypes.Structure):
-    """The head of Warp 1.19's ``struct BVH``, as far as the root."""
+    """Warp 1.19's ``struct BVH`` as far as ``constructor_type``."""
 
     _fields_ = [("node_lowers", ctypes.c_uint64), ("node_uppers", ctypes.c_uint64),
                 ("node_parents", ctypes.c_uint64), ("node_counts", ctypes.c_uint64),
                 ("primitive_indices", ctypes.c_uint64), ("max_depth", ctypes.c_int), ("max_nodes", ctypes.c_int),
-                ("num_nodes", ctypes.c_int), ("num_leaf_nodes", ctypes.c_int), ("root", ctypes.c_uint64)]
+                ("num_nodes", ctypes.c_int), ("num_leaf_nodes", ctypes.c_int), ("root", ctypes.c_uint64),
+                ("item_lowers", ctypes.c_uint64), ("item_uppers", ctypes.c_uint64), ("item_groups", ctypes.c_uint64),
+                ("num_items", ctypes.c_int), ("leaf_size", ctypes.c_int), ("constructor_type", ctypes.c_int)]
+
+
+LBVH = 2
+"""``constructor_type`` of Warp's GPU LBVH builder, which leaves ``num_nodes`` and ``max_depth`` unset."""
 
 
 def _read(ptr: int, dtype, count: int, device: str) -> np.ndarray:
@@ -106,17 +112,21 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
     wp.synchronize_device(device)
     seconds = time.perf_counter() - t0
     head = _NativeBvh.from_buffer_copy(_read(bvh.id, np.uint8, ctypes.sizeof(_NativeBvh), device).tobytes())
+    if head.num_items != num_triangles or not 0 < head.max_nodes <= max(2 * num_triangles - 1, 1):
+        raise RuntimeError(LAYOUT_ERROR)
     prims = _read(head.primitive_indices, np.int32, num_triangles, device)
     root = int(_read(head.root, np.int32, 1, device)[0])
-    # Top-down builders fill the first num_nodes slots; others may use any of max_nodes: read those only then.
-    for n in dict.fromkeys(n for n in (head.num_nodes, head.max_nodes) if n > 0):
+    # Top-down builders and cuBQL fill the first num_nodes slots and record the depth; LBVH uses any of
+    # max_nodes and records neither, so its tree is walked from the root for both.
+    lbvh = head.constructor_type == LBVH
+    sizes = [head.max_nodes] if lbvh else [n for n in (head.num_nodes, head.max_nodes) if 0 < n <= head.max_nodes]
+    for n in dict.fromkeys(sizes):
         lo_raw = _read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4)
         hi_raw = _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4)
         try:
-            return _layout(lo_raw, hi_raw, prims, root, num_triangles, head.max_depth, seconds)
+            return _layout(lo_raw, hi_raw, prims, root, num_triangles, -1 if lbvh else head.max_depth, seconds)
         except IndexError:
-            if n == head.max_nodes:
-                raise RuntimeError(LAYOUT_ERROR) from None
+            continue
     raise RuntimeError(LAYOUT_ERROR)
 
 
@@ -143,8 +153,9 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     """Warp's node halves (n, 4) uint32 as a FlatBvh: its inner nodes in Warp's order, the root moved first.
 
     A tree whose nodes are exactly the n read (every node but the root the child of one inner node, as Warp's
-    top-down builders and cuBQL leave them) is taken whole, with Warp's own depth; any other (LBVH) is walked
-    from the root for the nodes in use and its depth."""
+    top-down builders and cuBQL leave them) is taken whole, with Warp's own depth (``warp_depth``); any other,
+    or one without a recorded depth (``warp_depth`` < 0: LBVH), is walked from the root for the nodes in use
+    and its depth."""
     n = len(lo_raw)
     box_lo = lo_raw[:, :3].view(np.float32)
     box_hi = hi_raw[:, :3].view(np.float32)
@@ -160,7 +171,7 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         parents = np.bincount(kids, minlength=n)
         parents[root] += 1
         compact = bool(np.all(parents == 1))
-    if compact:
+    if compact and warp_depth >= 0:
         depth = warp_depth
     else:
         seen, depth = _reachable(leaf, a, b, root)
