@@ -30,6 +30,11 @@ EMPTY_BOX = 3.0e38
 """The missing second child of a root that is a leaf gets the box [EMPTY_BOX, -EMPTY_BOX], which no ray meets."""
 
 
+class TreeTooDeep(RuntimeError):
+    """A builder's tree is deeper than the traversal's stack (Warp's SAH and median builders never are: they
+    stop splitting at depth 31)."""
+
+
 @dataclass
 class FlatBvh:
     """A BVH2 over a mesh's triangles; node 0 is the root. ``children[n]`` are inner node n's two children
@@ -185,7 +190,7 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     if len(slots) != num_triangles or np.any(np.bincount(prims[slots], minlength=num_triangles) != 1):
         raise RuntimeError(LAYOUT_ERROR)
     if depth > STACK_SIZE:
-        raise RuntimeError(f"the BVH is {depth} levels deep, more than the traversal's stack of {STACK_SIZE}")
+        raise TreeTooDeep(f"the BVH is {depth} levels deep, more than the traversal's stack of {STACK_SIZE}")
     # references: an inner node its new index, a leaf -(first slot) - 1 (its count beside it)
     ref = np.zeros(n, np.int32)
     ref[leaves] = -a[leaves] - 1

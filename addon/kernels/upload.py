@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .bvh import NODE, FlatBvh, build_bvh, concatenate, leaf_points
+from .bvh import NODE, FlatBvh, TreeTooDeep, build_bvh, concatenate, leaf_points
 from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
@@ -87,7 +87,10 @@ def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
 def mesh_bvh(points: wp.array, indices: wp.array) -> FlatBvh:
     """A mesh's BVH (Warp's ``MESH_BVH_BUILDER``, leaves of ``mesh_leaf_size``), laid out by bvh.py."""
     device, n = str(points.device), indices.shape[0] // 3
-    return build_bvh(points, indices, mesh_bvh_builder(device, n), mesh_leaf_size(device, n))
+    try:
+        return build_bvh(points, indices, mesh_bvh_builder(device, n), mesh_leaf_size(device, n))
+    except TreeTooDeep:  # another builder went deeper than the stack: SAH stops splitting in time
+        return build_bvh(points, indices, "sah", mesh_leaf_size(device, n))
 
 
 def upload_triangle_bvh(tree: FlatBvh, points: wp.array, device: str, indices: wp.array | None = None) -> TriangleBvh:
