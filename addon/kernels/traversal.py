@@ -5,7 +5,8 @@ top-level BVH over instance bounds, Warp's, then each unique mesh's tree, rays m
 The object-space ray keeps the world direction's scale (it is not renormalized), so ``t`` is the same world
 distance in every instance and the closest hit over all of them is a plain minimum. Warp's top-level query
 visits candidates in no particular order; each mesh query is bounded by the best t so far. Our stack holds 32
-entries, as Warp's does, and bvh.py refuses a deeper tree (../shared/docs/warp.md).
+entries, as Warp's does; bvh.py refuses a deeper tree and upload.py builds that mesh's with SAH instead,
+which stops splitting in time (../shared/docs/warp.md).
 """
 
 from __future__ import annotations

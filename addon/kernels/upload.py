@@ -31,8 +31,6 @@ class DeviceScene:
     width: int
     height: int
     num_triangles: int
-    bvh: FlatBvh
-    """The world mesh's BVH, as laid out on the host (its arrays are in ``geometry``)."""
     geometry: Geometry
     materials: Materials
     light_set: LightSet
@@ -174,7 +172,6 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
         width=scene.width,
         height=scene.height,
         num_triangles=len(tris),
-        bvh=world_bvh,
         geometry=geo,
         materials=mats,
         light_set=ls,
