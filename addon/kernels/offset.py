@@ -5,8 +5,9 @@ origin of the next ray is moved past all of them, along the geometric normal, to
 leaves (never through the surface):
 1. the rounding of the point itself, rebuilt from barycentrics: bounded as in pbrt-v4 (Pharr, Jakob,
    Humphreys, 4th ed., 6.8.5) by γ₇ (|b₀ p₀| + |b₁ p₁| + |b₂ p₂|) per component;
-2. the rounding inside Warp's watertight ray-triangle test, which works on vertex coordinates relative to
-   the ray origin and, unlike pbrt-v4's, does not reject hits within its own error of t = 0: a ray leaving a
+2. the rounding inside the watertight ray-triangle test (``traversal.intersect_triangle``: Woop, Benthin and
+   Wald's, as in Warp, with plain float32 products as in pbrt-v4), which works on vertex coordinates relative
+   to the ray origin and, unlike pbrt-v4's, does not reject hits within its own error of t = 0: a ray leaving a
    large triangle at a grazing angle can hit it again. Its error grows with the distance from the origin to
    the triangle's vertices, so the point also moves by TRIANGLE_TEST_ULPS ε times the largest such distance;
 3. the rounding of the moved point: Wächter and Binder, "A Fast and Robust Method for Avoiding
