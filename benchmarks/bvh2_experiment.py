@@ -118,18 +118,18 @@ def build(v, t) -> FlatBvh:
     leaf_start = np.cumsum([0] + [len(leaf) for leaf in leaves])
     tri_order = np.concatenate(leaves)
 
-    def enc(c):
-        if c >= 0:
-            return c
-        li = -c - 1
-        return -(int(leaf_start[li]) * 8 + len(leaves[li])) - 1
+    def ref(c):  # bvh.FlatBvh's reference: an inner node, or a leaf -(first slot) - 1
+        return c if c >= 0 else -int(leaf_start[-c - 1]) - 1
+
+    def count(c):
+        return 0 if c >= 0 else len(leaves[-c - 1])
 
     assert child, "a mesh of more than LEAF_MAX triangles"
     lo = np.stack([np.array(lo0), np.array(lo1)], 1).astype(np.float32)
     hi = np.stack([np.array(hi0), np.array(hi1)], 1).astype(np.float32)
     nodes = np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]], 2).astype(np.float32)
-    children = np.array([[enc(a), enc(b)] for a, b in child], np.int32)
-    return FlatBvh(nodes, children, tri_order.astype(np.int32), -1, 0.0)
+    children = np.array([[ref(a), ref(b), count(a), count(b)] for a, b in child], np.int32)
+    return FlatBvh(nodes, children, tri_order.astype(np.int32), -1)
 
 
 @wp.kernel(enable_backward=False)
@@ -227,7 +227,6 @@ def main(argv=None) -> None:
                     hit_t = ts.numpy()
                     t0 = time.perf_counter()
                     tree = build_bvh(pts, idx, builder, leaf)
-                    row["warp_build_s"] = tree.build_seconds
                 elif len(t) <= 200_000 and leaf == LEAF_MAX:
                     tree = build(v, t)
                     hit_t = None

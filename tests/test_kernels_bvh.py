@@ -183,14 +183,10 @@ def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
     lowers, uppers = wp.empty(len(t), dtype=wp.vec3), wp.empty(len(t), dtype=wp.vec3)
     wp.launch(bvh_module.triangle_boxes, len(t), [points, indices, lowers, uppers], device="cpu")
     native = wp.Bvh(lowers, uppers, constructor="sah", leaf_size=2)
-    import ctypes
-    head = bvh_module._NativeBvh.from_buffer_copy(
-        bvh_module._read(native.id, np.uint8, ctypes.sizeof(bvh_module._NativeBvh), "cpu").tobytes())
+    head = bvh_module.native_head(native, "cpu")
     n = head.num_nodes
-    lo = bvh_module._read(head.node_lowers, np.uint32, 4 * n, "cpu").reshape(n, 4).copy()
-    hi = bvh_module._read(head.node_uppers, np.uint32, 4 * n, "cpu").reshape(n, 4).copy()
-    prims = bvh_module._read(head.primitive_indices, np.int32, len(t), "cpu")
-    root = int(bvh_module._read(head.root, np.int32, 1, "cpu")[0])
+    lo, hi = bvh_module.native_nodes(head, n, "cpu")
+    prims, root = bvh_module.native_order(head, "cpu")
     def leaf_slots(node: int) -> tuple[int, int]:
         """The slots a subtree's leaves cover (contiguous in a top-down tree)."""
         stack, first, last = [node], len(t), 0
@@ -209,7 +205,7 @@ def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
     assert last - first > 8, "the muted subtree should hold a big leaf"
     lo[child, 3] = (1 << 31) | first
     hi[child, 3] = (hi[child, 3] & 0x80000000) | last
-    tree = bvh_module._layout(lo, hi, prims, root, len(t), head.max_depth, 0.0)
+    tree = bvh_module._layout(lo, hi, prims, root, len(t), head.max_depth)
     assert len(tree.nodes) < n // 2, "the muted nodes are dropped"
     geo = Geometry()
     pts, idx = wp.array(v, dtype=wp.vec3, device=device), wp.array(t.reshape(-1), dtype=wp.int32, device=device)

@@ -15,7 +15,6 @@ sits in exactly one leaf, every child box lies inside its parent's, and the tree
 from __future__ import annotations
 
 import ctypes
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,8 +48,6 @@ class FlatBvh:
     """(m,) int32: the mesh triangle in each leaf slot."""
     depth: int
     """Inner nodes on the longest path from the root."""
-    build_seconds: float
-    """Warp's build alone (the layout's seconds are the rest)."""
 
 
 class _NativeBvh(ctypes.Structure):
@@ -112,27 +109,38 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
     lowers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     uppers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     wp.launch(triangle_boxes, num_triangles, [points, indices, lowers, uppers], device=device)
-    t0 = time.perf_counter()
     bvh = wp.Bvh(lowers, uppers, constructor=builder, leaf_size=leaf_size or 4)
-    wp.synchronize_device(device)
-    seconds = time.perf_counter() - t0
-    head = _NativeBvh.from_buffer_copy(_read(bvh.id, np.uint8, ctypes.sizeof(_NativeBvh), device).tobytes())
+    head = native_head(bvh, device)
     if head.num_items != num_triangles or not 0 < head.max_nodes <= max(2 * num_triangles - 1, 1):
         raise RuntimeError(LAYOUT_ERROR)
-    prims = _read(head.primitive_indices, np.int32, num_triangles, device)
-    root = int(_read(head.root, np.int32, 1, device)[0])
+    prims, root = native_order(head, device)
     # Top-down builders and cuBQL fill the first num_nodes slots and record the depth; LBVH uses any of
     # max_nodes and records neither, so its tree is walked from the root for both.
     lbvh = head.constructor_type == LBVH
     sizes = [head.max_nodes] if lbvh else [n for n in (head.num_nodes, head.max_nodes) if 0 < n <= head.max_nodes]
     for n in dict.fromkeys(sizes):
-        lo_raw = _read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4)
-        hi_raw = _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4)
         try:
-            return _layout(lo_raw, hi_raw, prims, root, num_triangles, -1 if lbvh else head.max_depth, seconds)
+            return _layout(*native_nodes(head, n, device), prims, root, num_triangles, -1 if lbvh else head.max_depth)
         except IndexError:
             continue
     raise RuntimeError(LAYOUT_ERROR)
+
+
+def native_head(bvh: wp.Bvh, device: str) -> _NativeBvh:
+    """The native ``struct BVH`` behind ``bvh`` (its id is its address, on the host or the device)."""
+    return _NativeBvh.from_buffer_copy(_read(bvh.id, np.uint8, ctypes.sizeof(_NativeBvh), device).tobytes())
+
+
+def native_order(head: _NativeBvh, device: str) -> tuple[np.ndarray, int]:
+    """The item in each leaf slot, and the root's node index."""
+    prims = _read(head.primitive_indices, np.int32, head.num_items, device)
+    return prims, int(_read(head.root, np.int32, 1, device)[0])
+
+
+def native_nodes(head: _NativeBvh, n: int, device: str) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``n`` lower and upper node halves, (n, 4) uint32 each."""
+    return (_read(head.node_lowers, np.uint32, 4 * n, device).reshape(n, 4),
+            _read(head.node_uppers, np.uint32, 4 * n, device).reshape(n, 4))
 
 
 def _reachable(leaf: np.ndarray, a: np.ndarray, b: np.ndarray, root: int) -> tuple[np.ndarray, int]:
@@ -154,7 +162,7 @@ def _reachable(leaf: np.ndarray, a: np.ndarray, b: np.ndarray, root: int) -> tup
 
 
 def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int, num_triangles: int,
-            warp_depth: int, seconds: float) -> FlatBvh:
+            warp_depth: int) -> FlatBvh:
     """Warp's node halves (n, 4) uint32 as a FlatBvh: its inner nodes in Warp's order, the root moved first.
 
     A tree whose nodes are exactly the n read (every node but the root the child of one inner node, as Warp's
@@ -201,7 +209,7 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         nodes[0, :, 0], nodes[0, :, 1] = box_lo[root], box_hi[root]
         nodes[0, :, 2], nodes[0, :, 3] = EMPTY_BOX, -EMPTY_BOX
         children = np.array([[ref[root], ref[root], count[root], 0]], np.int32)
-        return FlatBvh(nodes, children, prims.astype(np.int32), 0, seconds)
+        return FlatBvh(nodes, children, prims.astype(np.int32), 0)
     first = np.flatnonzero(inner == root)[0]
     inner[[0, first]] = inner[[first, 0]]
     ref[inner] = np.arange(len(inner), dtype=np.int32)
@@ -219,7 +227,7 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     nodes[:, :, 2] = box_lo[right]
     nodes[:, :, 3] = box_hi[right]
     children = np.stack([ref[left], ref[right], count[left], count[right]], 1)
-    return FlatBvh(nodes, children, prims.astype(np.int32), depth, seconds)
+    return FlatBvh(nodes, children, prims.astype(np.int32), depth)
 
 
 def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
@@ -236,6 +244,5 @@ def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
     if max(node_start[-1], slot_start[-1]) >= 2**31:
         raise RuntimeError("too many instanced triangles for the BVH's 32-bit references")
     flat = FlatBvh(np.concatenate([t.nodes for t in trees]), np.concatenate(children).astype(np.int32),
-                   np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees),
-                   sum(t.build_seconds for t in trees))
+                   np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees))
     return flat, node_start[:-1].astype(np.int32)

@@ -323,23 +323,24 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
     s = InstanceSet()
     keep: list = []
 
-    trees, corners, lowers, uppers = [], [], [], []
+    # A mesh whose every triangle was dropped gets a zero-area stand-in that nothing hits; with no instances at
+    # all, one stand-in tree that nothing reaches (the top level is empty).
+    stand_in = (np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32))
+    meshes = []
     for m in range(I.num_meshes):
-        v = I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]]
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
-        if not len(t):  # every triangle was dropped: a zero-area stand-in that nothing hits
-            v, t = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32)
-        trees.append(mesh_bvh(device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)))
-        corners.append(v[t[trees[-1].leaf_triangles]].reshape(-1, 3))
-        lowers.append(v.min(axis=0))
-        uppers.append(v.max(axis=0))
-    if not trees:  # no instances: a stand-in tree that nothing reaches (the top level is empty)
-        corners = [np.zeros((3, 3), np.float32)]
-        stand_in = device_array(np.arange(3, dtype=np.int32), wp.int32, device)
-        trees = [mesh_bvh(device_array(corners[0], wp.vec3, device), stand_in)]
+        meshes.append((I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]], t) if len(t) else stand_in)
+    trees, corners = [], []
+    for v, t in meshes or [stand_in]:
+        points, indices = device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)
+        trees.append(mesh_bvh(points, indices))
+        corners.append(leaf_points(points, indices, device_array(trees[-1].leaf_triangles, wp.int32, device)))
     tree, roots = concatenate(trees)
+    all_corners = wp.empty(sum(c.shape[0] for c in corners), dtype=wp.vec3, device=device)
+    for c, start in zip(corners, np.cumsum([0] + [c.shape[0] for c in corners])):
+        wp.copy(all_corners, c, dest_offset=int(start))
     s.count = len(I)
-    s.bvh = upload_triangle_bvh(tree, device_array(np.concatenate(corners), wp.vec3, device), device)
+    s.bvh = upload_triangle_bvh(tree, all_corners, device)
     s.mesh_root = device_array(roots, wp.int32, device)
     s.mesh_triangle_start = device_array(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32, device)
     s.instance_mesh = device_array(I.instance_mesh, wp.int32, device)
@@ -359,7 +360,8 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
                                     wp.vec3, device)
     # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
     if len(I):
-        lo, hi = np.array(lowers)[I.instance_mesh], np.array(uppers)[I.instance_mesh]
+        lowers, uppers = np.array([v.min(axis=0) for v, _ in meshes]), np.array([v.max(axis=0) for v, _ in meshes])
+        lo, hi = lowers[I.instance_mesh], uppers[I.instance_mesh]
         corners = np.stack([np.where(np.array([(k >> j) & 1 for j in range(3)], bool), hi, lo) for k in range(8)], 1)
         world = corners @ to_world[:, :3, :3].transpose(0, 2, 1) + to_world[:, None, :3, 3]
         wlo, whi = world.min(axis=1), world.max(axis=1)
