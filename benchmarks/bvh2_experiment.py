@@ -15,8 +15,10 @@ Trees (``--trees``):
 
 Our traversal is the renderer's (``traversal.bvh_query``): a BVH2 with both child boxes in the parent, the
 nearer child first, the triangles' vertices in leaf order, and the watertight test's per-ray constants computed
-once per ray. Warp's (``mesh_query_ray`` on a ``wp.Mesh`` of the same builder and leaf size) reads each child's
-box from two arrays, looks triangles up through two index arrays, and recomputes those constants per triangle.
+once per ray; and the same tree collapsed to a BVH4 (``bvh.collapse``, ``own4_*``), its four boxes tested as
+vec4s, the children met sorted by distance. Warp's (``mesh_query_ray`` on a ``wp.Mesh`` of the same builder
+and leaf size) reads each child's box from two arrays, looks triangles up through two index arrays, and
+recomputes those constants per triangle.
 Both must find the same hits at the same distances (``*_hits_differ``, ``*_max_rel_t`` against the first run).
 """
 
@@ -35,7 +37,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import warp as wp  # noqa: E402
 
 from addon.kernels import Scene, describe_device  # noqa: E402
-from addon.kernels.bvh import FlatBvh, build_bvh  # noqa: E402
+from addon.kernels.bvh import FlatBvh, build_bvh, collapse  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
 from addon.kernels.traversal import Geometry, bvh_query  # noqa: E402
 from addon.kernels.upload import upload_triangle_bvh  # noqa: E402
@@ -134,9 +136,9 @@ def build(v, t) -> FlatBvh:
 
 @wp.kernel(enable_backward=False)
 def trace_own(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
-              ts: wp.array(dtype=float)):
+              ts: wp.array(dtype=float), wide: bool):
     tid = wp.tid()
-    h = bvh_query(geo.bvh, 0, origins[tid], dirs[tid], 1.0e30, False)
+    h = bvh_query(geo.bvh, 0, origins[tid], dirs[tid], 1.0e30, False, wide)
     ts[tid] = wp.where(h.found, h.t, -1.0)
 
 
@@ -236,11 +238,18 @@ def main(argv=None) -> None:
                 row["depth"] = tree.depth
                 geo = Geometry()
                 geo.bvh = upload_triangle_bvh(tree, pts, device, idx)
-                row["own_mrays_s"] = timed(trace_own, count, [geo, origins, dirs, ts], device, repeats) / 1e6
+                row["own_mrays_s"] = timed(trace_own, count, [geo, origins, dirs, ts, False], device, repeats) / 1e6
                 own_t = ts.numpy()
+                t0 = time.perf_counter()
+                wide = collapse(tree)
+                row["collapse_s"] = time.perf_counter() - t0
+                geo4 = Geometry()
+                geo4.bvh = upload_triangle_bvh(wide, geo.bvh.leaf_points, device)
+                row["own4_mrays_s"] = timed(trace_own, count, [geo4, origins, dirs, ts, True], device, repeats) / 1e6
+                own4_t = ts.numpy()
                 if reference is None:
                     reference = own_t if hit_t is None else hit_t
-                for key, got in (("own", own_t), ("warp", hit_t)):
+                for key, got in (("own", own_t), ("own4", own4_t), ("warp", hit_t)):
                     if got is not None:
                         both = (got >= 0) & (reference >= 0)
                         row[f"{key}_hits_differ"] = int(np.sum((got >= 0) != (reference >= 0)))

@@ -101,7 +101,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     init_warp()
     for path in args.npz:
-        features = features_of(sanitize_scene(Scene.load_npz(path))[0])
+        features = features_of(sanitize_scene(Scene.load_npz(path))[0], device="cuda:0")
         on = ",".join(k for k, v in vars(features).items() if v) or "base"
         for text in args.launch:
             launch = CudaLaunch.parse(text)

@@ -19,6 +19,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import warp as wp  # noqa: E402
 
 from addon.kernels import Scene  # noqa: E402
+from addon.kernels.bvh import uses_wide_bvh  # noqa: E402
 from addon.kernels.camera import CameraParams, generate_camera_ray  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
 from addon.kernels.traversal import InstanceSet, bvh_query  # noqa: E402
@@ -27,7 +28,7 @@ from addon.kernels.validate import sanitize_scene  # noqa: E402
 
 
 @wp.func
-def queried(inst: InstanceSet, o: wp.vec3, d: wp.vec3) -> wp.vec2:
+def queried(inst: InstanceSet, o: wp.vec3, d: wp.vec3, wide: bool) -> wp.vec2:
     """(instance meshes queried, nearest t) along one ray, as closest_hit visits them."""
     best = float(1.0e30)
     query = wp.bvh_query_ray(inst.tlas, o, d)
@@ -36,7 +37,7 @@ def queried(inst: InstanceSet, o: wp.vec3, d: wp.vec3) -> wp.vec2:
     while wp.bvh_query_next(query, i, best):
         m = inst.to_object[i]
         q = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], wp.transform_point(m, o),
-                      wp.transform_vector(m, d), best, False)
+                      wp.transform_vector(m, d), best, False, wide)
         n += 1
         if q.found and q.t < best:
             best = q.t
@@ -45,10 +46,10 @@ def queried(inst: InstanceSet, o: wp.vec3, d: wp.vec3) -> wp.vec2:
 
 @wp.kernel(enable_backward=False)
 def count(inst: InstanceSet, cam: CameraParams, w: int, h: int, camera_queries: wp.array(dtype=float),
-          bounce_queries: wp.array(dtype=float)):
+          bounce_queries: wp.array(dtype=float), wide: bool):
     tid = wp.tid()
     ray = generate_camera_ray(cam, tid % w, tid // w, w, h, 0.5, 0.5, 0.5, 0.5, False, False)
-    first = queried(inst, ray.origin, ray.direction)
+    first = queried(inst, ray.origin, ray.direction, wide)
     camera_queries[tid] = first[0]
     bounce_queries[tid] = -1.0
     if first[1] < 1.0e30:
@@ -56,17 +57,18 @@ def count(inst: InstanceSet, cam: CameraParams, w: int, h: int, camera_queries: 
         d = wp.sample_unit_sphere_surface(rng)
         if wp.dot(d, ray.direction) > 0.0:
             d = -d
-        bounce_queries[tid] = queried(inst, ray.origin + first[1] * ray.direction + 1.0e-3 * d, d)[0]
+        bounce_queries[tid] = queried(inst, ray.origin + first[1] * ray.direction + 1.0e-3 * d, d, wide)[0]
 
 
 def main(path: str) -> None:
     init_warp()
     scene, _ = sanitize_scene(Scene.load_npz(path))
-    dscene = upload_scene(scene, "cpu")
+    wide = uses_wide_bvh("cpu")
+    dscene = upload_scene(scene, "cpu", wide_bvh=wide)
     n = scene.width * scene.height
     cam = wp.zeros(n, dtype=float, device="cpu")
     bounce = wp.zeros(n, dtype=float, device="cpu")
-    wp.launch(count, n, [dscene.instances, dscene.camera, scene.width, scene.height, cam, bounce], device="cpu")
+    wp.launch(count, n, [dscene.instances, dscene.camera, scene.width, scene.height, cam, bounce, wide], device="cpu")
     c, b = cam.numpy(), bounce.numpy()
     b = b[b >= 0]
     print(f"{len(scene.instances)} instances: camera rays query {c.mean():.2f} instance meshes on average "

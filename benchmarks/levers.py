@@ -13,7 +13,8 @@ the kernel is loaded) and efficiency 1 / (relMSE x seconds). The levers:
 - ``tree``: light choice by the light tree (light_tree.py) against power alone;
 - ``adaptive``: a 2-second time limit with adaptive sampling (the budget spent by marginal error) against
   the same limit without;
-- ``leaf``: BVH leaves of upload.mesh_leaf_size (2 triangles for small meshes on the CPU) against Warp's 4.
+- ``leaf``: BVH leaves of upload.mesh_leaf_size (2 triangles for small meshes on the CPU) against Warp's 4;
+- ``wide``: meshes traced through BVH4s (bvh.collapse) against the binary trees they come from.
 Also the raw rate of Warp's ``mesh_query_ray`` on this CPU for random rays in each scene (one thread), the
 bound the integrator works within.
 """
@@ -34,6 +35,7 @@ sys.path.insert(0, ROOT)
 
 import warp as wp  # noqa: E402
 
+import addon.kernels.bvh as bvh  # noqa: E402
 import addon.kernels.features as features  # noqa: E402
 import addon.kernels.upload as upload  # noqa: E402
 from addon.kernels import Renderer, render_progressive  # noqa: E402
@@ -61,8 +63,10 @@ def export(name: str):
 @contextmanager
 def lever(name: str, on: bool):
     """Switch one lever for the renders inside (features are chosen per scene; these turn a choice off)."""
-    saved = (features.SPLIT_MAX_LIGHTS, features.tree_lights, dict(upload.SMALL_MESH_LEAF_SIZE))
+    saved = (features.SPLIT_MAX_LIGHTS, features.tree_lights, dict(upload.SMALL_MESH_LEAF_SIZE), dict(bvh.WIDE_BVH))
     try:
+        if name == "wide" and not on:
+            bvh.WIDE_BVH.update(cpu=False, cuda=False)
         if name == "leaf" and not on:
             upload.SMALL_MESH_LEAF_SIZE.update(cpu=None, cuda=None)
         if name == "split" and not on:
@@ -71,8 +75,9 @@ def lever(name: str, on: bool):
             features.tree_lights = lambda scene: False
         yield
     finally:
-        features.SPLIT_MAX_LIGHTS, features.tree_lights, leaves = saved
+        features.SPLIT_MAX_LIGHTS, features.tree_lights, leaves, widths = saved
         upload.SMALL_MESH_LEAF_SIZE.update(leaves)
+        bvh.WIDE_BVH.update(widths)
 
 
 def measure(scene, bounces: int, ref: np.ndarray, spp: int, pattern: str, budget: float | None,
@@ -143,7 +148,7 @@ def main(argv=None) -> None:
             rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
         base = features.features_of(scene)
         for name_, applies in (("sobol", True), ("split", base.split_lights), ("tree", base.tree_lights),
-                               ("adaptive", True), ("leaf", True)):
+                               ("adaptive", True), ("leaf", True), ("wide", True)):
             if not applies:
                 continue
             out = {}

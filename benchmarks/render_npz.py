@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene, describe_device, render_progressive  # noqa: E402
-from addon.kernels import upload  # noqa: E402
+from addon.kernels import bvh, upload  # noqa: E402
 from addon.kernels.device import cuda_devices, init_warp  # noqa: E402
 from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
 
@@ -78,24 +78,30 @@ def main(argv=None) -> None:
     ap.add_argument("--builder", nargs="*", default=[None],
                     help="Warp BVH builders to compare for the meshes: sah, median, lbvh, cubql (default: "
                          "upload.mesh_bvh_builder)")
+    ap.add_argument("--bvh", nargs="*", choices=["binary", "wide"], default=[None],
+                    help="mesh BVH layouts to compare: binary (BVH2) or wide (BVH4) (default: bvh.WIDE_BVH)")
     ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
                     help="CUDA launches to compare: THREADS or THREADSxMIN_BLOCKS (integrator.CudaLaunch)")
     args = ap.parse_args(argv)
     init_warp()
     scene = resized(Scene.load_npz(args.npz), args.size)
-    runs = [(d, leaf, b, p, CudaLaunch.parse(c)) for d in args.device or ["cpu"] + cuda_devices()
-            for leaf in args.leaf_size or [None] for b in args.builder for p in args.pattern for c in args.launch]
-    defaults = dict(upload.MESH_BVH_BUILDER), dict(upload.LARGE_MESH_BVH_BUILDER)
-    for device, leaf, builder, pattern, launch in runs:
+    runs = [(d, leaf, b, w, p, CudaLaunch.parse(c)) for d in args.device or ["cpu"] + cuda_devices()
+            for leaf in args.leaf_size or [None] for b in args.builder for w in args.bvh for p in args.pattern
+            for c in args.launch]
+    defaults = dict(upload.MESH_BVH_BUILDER), dict(upload.LARGE_MESH_BVH_BUILDER), dict(bvh.WIDE_BVH)
+    for device, leaf, builder, width, pattern, launch in runs:
+        bvh.WIDE_BVH.update(defaults[2] if width is None else dict.fromkeys(defaults[2], width == "wide"))
         if leaf is not None:
             upload.SMALL_MESH_LEAF_SIZE.update(cpu=leaf, cuda=leaf)
             upload.SMALL_MESH_TRIANGLES = 1 << 62
-        for table, default in zip((upload.MESH_BVH_BUILDER, upload.LARGE_MESH_BVH_BUILDER), defaults):
+        for table, default in zip((upload.MESH_BVH_BUILDER, upload.LARGE_MESH_BVH_BUILDER), defaults[:2]):
             table.update(default if builder is None else {"cpu": builder, "cuda": builder})
         r = bench(scene, device, args.samples, args.bounces, pattern=pattern, launch=launch)
         r["leaf_size"] = upload.mesh_leaf_size(device, scene.num_triangles) or 4
         r["builder"] = upload.mesh_bvh_builder(device, scene.num_triangles) or "default"
-        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {r['builder']}, {pattern}, "
+        r["bvh"] = "wide" if bvh.uses_wide_bvh(device) else "binary"
+        print(f"{os.path.basename(args.npz)} on {r['device_name']} (leaf {r['leaf_size']}, {r['builder']}, "
+              f"{r['bvh']}, {pattern}, "
               f"launch {launch}): "
               f"{r['width']}x{r['height']}, "
               f"{r['triangles']} triangles, {r['samples']} spp, {r['bounces']} bounces: setup {r['setup_s']:.3f} s, "

@@ -121,7 +121,7 @@ def measure_one(triangles: int, device: str, export: bool) -> dict:
     scene = numpy_scene(triangles)
     out["triangles"] = int(len(scene.triangles))
     t = time.perf_counter()
-    load_kernels(device, features_of(scene))
+    load_kernels(device, features_of(scene, device=device))
     out["kernel_load_s"] = time.perf_counter() - t
     gpu_before = gpu_used_bytes(device)
     t = time.perf_counter()

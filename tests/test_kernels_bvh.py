@@ -1,7 +1,8 @@
 """Deep and unbalanced BVHs must not lose hits. The traversal's stack holds 32 entries (as Warp's, which
 silently stops when it overflows, ../shared/docs/warp.md); these meshes make every builder go deep, and the
 closest hit of each ray through the renderer's traversal (traversal.bvh_query over bvh.py's layout of each
-Warp builder's tree) is compared with a brute-force float64 intersection over all triangles (the oracle)."""
+Warp builder's tree, binary and collapsed to a BVH4) is compared with a brute-force float64 intersection over
+all triangles (the oracle)."""
 
 from __future__ import annotations
 
@@ -12,14 +13,14 @@ import warp as wp
 from addon.kernels.device import init_warp
 from addon.kernels.traversal import Geometry, bvh_query
 from addon.kernels.upload import upload_triangle_bvh
-from addon.kernels.bvh import build_bvh
+from addon.kernels.bvh import build_bvh, collapse
 
 
 @wp.kernel
 def closest_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
-                 faces: wp.array(dtype=wp.int32), ts: wp.array(dtype=float)):
+                 faces: wp.array(dtype=wp.int32), ts: wp.array(dtype=float), wide: bool):
     i = wp.tid()
-    hit = bvh_query(geo.bvh, 0, origins[i], dirs[i], 1.0e30, False)
+    hit = bvh_query(geo.bvh, 0, origins[i], dirs[i], 1.0e30, False, wide)
     faces[i] = -1
     ts[i] = -1.0
     if hit.found:
@@ -29,18 +30,20 @@ def closest_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array
 
 @wp.kernel
 def any_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
-             t_max: wp.array(dtype=float), found: wp.array(dtype=wp.int32)):
+             t_max: wp.array(dtype=float), found: wp.array(dtype=wp.int32), wide: bool):
     i = wp.tid()
-    found[i] = wp.where(bvh_query(geo.bvh, 0, origins[i], dirs[i], t_max[i], True).found, 1, 0)
+    found[i] = wp.where(bvh_query(geo.bvh, 0, origins[i], dirs[i], t_max[i], True, wide).found, 1, 0)
 
 
 def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
-             leaf_size: int | None = None) -> Geometry:
-    """The arrays of the renderer's Geometry that the traversal reads, for Warp's ``builder`` tree."""
+             leaf_size: int | None = None, wide: bool = False) -> Geometry:
+    """The arrays of the renderer's Geometry that the traversal reads, for Warp's ``builder`` tree (collapsed
+    to a BVH4 if ``wide``)."""
     points = wp.array(v, dtype=wp.vec3, device=device)
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
+    tree = build_bvh(points, indices, builder, leaf_size)
     geo = Geometry()
-    geo.bvh = upload_triangle_bvh(build_bvh(points, indices, builder, leaf_size), points, device, indices)
+    geo.bvh = upload_triangle_bvh(collapse(tree) if wide else tree, points, device, indices)
     return geo
 
 
@@ -85,6 +88,11 @@ def stacked(n: int = 5000) -> tuple[np.ndarray, np.ndarray]:
     return v.astype(np.float32), np.arange(len(v), dtype=np.int32).reshape(-1, 3)
 
 
+def one_triangle() -> tuple[np.ndarray, np.ndarray]:
+    """A tree whose root is a leaf (its other child slots empty)."""
+    return np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), np.array([[0, 1, 2]], np.int32)
+
+
 def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
     """Rays from random far points towards random triangles' centroids: each must hit something."""
     rng = np.random.default_rng(seed)
@@ -101,28 +109,31 @@ def builders_for(device: str) -> list[str | None]:
     return [None, "sah", "median", "cubql"] if device == "cpu" else [None, "lbvh", "sah", "cubql"]
 
 
-@pytest.mark.parametrize("shape", ["geometric_series", "stacked"])
+@pytest.mark.parametrize("shape", ["geometric_series", "stacked", "one_triangle"])
 def test_pathological_bvh_loses_no_hits(device, shape):
     init_warp()
-    v, t = {"geometric_series": geometric_series, "stacked": stacked}[shape]()
+    v, t = {"geometric_series": geometric_series, "stacked": stacked, "one_triangle": one_triangle}[shape]()
     origins, dirs = rays_at_centroids(v, t, 400, seed=1)
     expected = brute_force(v, t, origins, dirs)
     assert np.all(np.isfinite(expected)), "the oracle itself missed a centroid"
     # Leaves of 12 triangles too: more than the renderer uses, as Warp's builders make where they stop
     # splitting at the stack's depth.
-    for builder, leaf_size in [(b, None) for b in builders_for(device)] + [(None, 12)]:
-        geo = geometry(v, t, device, builder, leaf_size)
+    for builder, leaf_size, wide in [(b, None, w) for b in builders_for(device) for w in (False, True)] + [
+            (None, 12, False), (None, 12, True)]:
+        geo = geometry(v, t, device, builder, leaf_size, wide)
+        layout = "BVH4" if wide else "BVH2"
         faces = wp.empty(len(origins), dtype=wp.int32, device=device)
         ts = wp.empty(len(origins), dtype=float, device=device)
         wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
-                                                      wp.array(dirs, dtype=wp.vec3, device=device), faces, ts],
-                  device=device)
+                                                      wp.array(dirs, dtype=wp.vec3, device=device), faces, ts,
+                                                      wide], device=device)
         got_t = ts.numpy().astype(np.float64)
         lost = np.flatnonzero(faces.numpy() < 0)
-        assert len(lost) == 0, f"{shape}, builder {builder or 'default'}: {len(lost)} of {len(origins)} hits lost"
+        what = f"{shape}, builder {builder or 'default'}, {layout}"
+        assert len(lost) == 0, f"{what}: {len(lost)} of {len(origins)} hits lost"
         # float32 against float64: a relative difference of a few ulps of the distance.
         rel = np.abs(got_t - expected) / np.maximum(expected, 1e-30)
-        assert np.all(rel < 1e-4), f"{shape}, builder {builder or 'default'}: closest hit wrong, max rel {rel.max()}"
+        assert np.all(rel < 1e-4), f"{what}: closest hit wrong, max rel {rel.max()}"
         # Shadow rays (any hit): something lies before a limit just past the closest hit, nothing before one
         # just short of it.
         for factor, want in ((1.001, 1), (0.999, 0)):
@@ -130,10 +141,10 @@ def test_pathological_bvh_loses_no_hits(device, shape):
             wp.launch(any_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
                                                       wp.array(dirs, dtype=wp.vec3, device=device),
                                                       wp.array((expected * factor).astype(np.float32), device=device),
-                                                      found], device=device)
+                                                      found, wide], device=device)
             wrong = int(np.sum(found.numpy() != want))
-            assert wrong == 0, f"{shape}, builder {builder or 'default'}: {wrong} shadow rays wrong at {factor} t"
-        print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'}, leaves of "
+            assert wrong == 0, f"{what}: {wrong} shadow rays wrong at {factor} t"
+        print(f"\nMEASURED {shape} ({len(t)} triangles), builder {builder or 'default'}, {layout}, leaves of "
               f"{leaf_size or 4} on {device}: 0 of {len(origins)} hits lost, largest relative t error "
               f"{rel.max():.1e}; shadow rays right")
 
@@ -157,15 +168,18 @@ def test_rays_through_shared_edges_and_vertices_hit(device):
     dirs[:, 2] = -np.abs(dirs[:, 2])
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     origins = targets - 3.0 * dirs
-    geo = geometry(v, t, device, None)
-    faces = wp.empty(len(origins), dtype=wp.int32, device=device)
-    ts = wp.empty(len(origins), dtype=float, device=device)
-    wp.launch(closest_hits, len(origins),
-              inputs=[geo, wp.array(origins.astype(np.float32), dtype=wp.vec3, device=device),
-                      wp.array(dirs.astype(np.float32), dtype=wp.vec3, device=device), faces, ts], device=device)
-    missed = int(np.sum(faces.numpy() < 0))
-    assert missed == 0, f"{missed} of {len(origins)} rays through shared edges or vertices went through the grid"
-    print(f"\nMEASURED watertight grid on {device}: 0 of {len(origins)} rays through edges and vertices missed")
+    for wide in (False, True):
+        geo = geometry(v, t, device, None, wide=wide)
+        faces = wp.empty(len(origins), dtype=wp.int32, device=device)
+        ts = wp.empty(len(origins), dtype=float, device=device)
+        wp.launch(closest_hits, len(origins),
+                  inputs=[geo, wp.array(origins.astype(np.float32), dtype=wp.vec3, device=device),
+                          wp.array(dirs.astype(np.float32), dtype=wp.vec3, device=device), faces, ts, wide],
+                  device=device)
+        missed = int(np.sum(faces.numpy() < 0))
+        assert missed == 0, f"{missed} of {len(origins)} rays through shared edges or vertices went through the grid"
+    print(f"\nMEASURED watertight grid on {device}: 0 of {len(origins)} rays through edges and vertices missed "
+          "(BVH2 and BVH4)")
 
 
 def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
@@ -207,15 +221,16 @@ def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
     hi[child, 3] = (hi[child, 3] & 0x80000000) | last
     tree = bvh_module._layout(lo, hi, prims, root, len(t), head.max_depth)
     assert len(tree.nodes) < n // 2, "the muted nodes are dropped"
-    geo = Geometry()
     pts, idx = wp.array(v, dtype=wp.vec3, device=device), wp.array(t.reshape(-1), dtype=wp.int32, device=device)
-    geo.bvh = upload_triangle_bvh(tree, pts, device, idx)
-    faces = wp.empty(len(origins), dtype=wp.int32, device=device)
-    ts = wp.empty(len(origins), dtype=float, device=device)
-    wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
-                                                  wp.array(dirs, dtype=wp.vec3, device=device), faces, ts],
-              device=device)
-    rel = np.abs(ts.numpy().astype(np.float64) - expected) / expected
-    assert np.all(faces.numpy() >= 0) and np.all(rel < 1e-4), f"max rel {rel.max()}"
+    for wide in (False, True):
+        geo = Geometry()
+        geo.bvh = upload_triangle_bvh(collapse(tree) if wide else tree, pts, device, idx)
+        faces = wp.empty(len(origins), dtype=wp.int32, device=device)
+        ts = wp.empty(len(origins), dtype=float, device=device)
+        wp.launch(closest_hits, len(origins), inputs=[geo, wp.array(origins, dtype=wp.vec3, device=device),
+                                                      wp.array(dirs, dtype=wp.vec3, device=device), faces, ts,
+                                                      wide], device=device)
+        rel = np.abs(ts.numpy().astype(np.float64) - expected) / expected
+        assert np.all(faces.numpy() >= 0) and np.all(rel < 1e-4), f"wide {wide}: max rel {rel.max()}"
     print(f"\nMEASURED LBVH-like tree ({n} nodes, a leaf of {last - first} triangles) on {device}: "
           f"{len(tree.nodes)} inner nodes kept, 0 of {len(origins)} hits lost")

@@ -51,7 +51,7 @@ def _render(engine, depsgraph) -> None:
     device_name = " + ".join(describe_device(d) for d in devices)
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
     for device in devices:
-        load_kernels(device, features_of(scene, settings.sampling_pattern))
+        load_kernels(device, features_of(scene, settings.sampling_pattern, device))
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     if len(devices) > 1:
         renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed,

@@ -26,7 +26,10 @@ STACK_SIZE = 32
 """Entries of the traversal's stack (traversal.py); a tree deeper than this is refused."""
 LAYOUT_ERROR = "Warp's BVH is not in the layout warptrace reads (warp-lang 1.19.0 is the one it pins)"
 EMPTY_BOX = 3.0e38
-"""The missing second child of a root that is a leaf gets the box [EMPTY_BOX, -EMPTY_BOX], which no ray meets."""
+"""An empty child slot (the missing second child of a root that is a leaf; a wide node's unused slots) gets the
+box of the one point (EMPTY_BOX, EMPTY_BOX, EMPTY_BOX), which no ray meets: its slabs give entry = exit =
+(EMPTY_BOX - o) / d on every axis, beyond any t_max where d > 0 and behind the origin where d < 0. (The
+inverted box [EMPTY_BOX, -EMPTY_BOX] would not do: its slabs are all of space, so every ray enters it.)"""
 
 
 class TreeTooDeep(RuntimeError):
@@ -207,8 +210,8 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     if not len(inner):  # the root is a leaf: one node whose second child is empty
         nodes = np.zeros((1, 3, 4), np.float32)
         nodes[0, :, 0], nodes[0, :, 1] = box_lo[root], box_hi[root]
-        nodes[0, :, 2], nodes[0, :, 3] = EMPTY_BOX, -EMPTY_BOX
-        children = np.array([[ref[root], ref[root], count[root], 0]], np.int32)
+        nodes[0, :, 2:] = EMPTY_BOX
+        children = np.array([[ref[root], -1, count[root], 0]], np.int32)
         return FlatBvh(nodes, children, prims.astype(np.int32), 0)
     first = np.flatnonzero(inner == root)[0]
     inner[[0, first]] = inner[[first, 0]]
@@ -230,19 +233,98 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     return FlatBvh(nodes, children, prims.astype(np.int32), depth)
 
 
-def concatenate(trees: list[FlatBvh]) -> tuple[FlatBvh, np.ndarray]:
-    """Several meshes' trees as one (node and leaf-slot references moved by the trees before each), and each
-    tree's root node in it; leaf triangles keep their own mesh's numbering."""
+def concatenate(trees: list) -> tuple:
+    """Several meshes' trees (all :class:`FlatBvh` or all :class:`WideBvh`) as one (node and leaf-slot references
+    moved by the trees before each), and each tree's root node in it; leaf triangles keep their own mesh's
+    numbering."""
     node_start = np.cumsum([0] + [len(t.nodes) for t in trees])
     slot_start = np.cumsum([0] + [len(t.leaf_triangles) for t in trees])
     children = []
     for tree, n0, s0 in zip(trees, node_start, slot_start):
         c = tree.children.astype(np.int64)
+        width = c.shape[1] // 2
         # an inner node moves by n0, a leaf -(first slot) - 1 by s0 slots; counts stay
-        c[:, :2] = np.where(c[:, :2] >= 0, c[:, :2] + n0, c[:, :2] - s0)
+        c[:, :width] = np.where(c[:, :width] >= 0, c[:, :width] + n0, c[:, :width] - s0)
         children.append(c)
     if max(node_start[-1], slot_start[-1]) >= 2**31:
         raise RuntimeError("too many instanced triangles for the BVH's 32-bit references")
-    flat = FlatBvh(np.concatenate([t.nodes for t in trees]), np.concatenate(children).astype(np.int32),
-                   np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees))
+    flat = type(trees[0])(np.concatenate([t.nodes for t in trees]), np.concatenate(children).astype(np.int32),
+                          np.concatenate([t.leaf_triangles for t in trees]), max(t.depth for t in trees))
     return flat, node_start[:-1].astype(np.int32)
+
+
+WIDE_BVH = {"cpu": True, "cuda": False}
+"""Whether meshes are traced through a wide tree (:class:`WideBvh`) rather than the binary one, per kind of
+device. On the CPU the wide tree traces 1.15-1.35 x as many rays per second, same hits (benchmarks/
+bvh2_experiment.py, this 2-core VM); on CUDA it is not measured yet, so the binary tree stays there."""
+
+
+def uses_wide_bvh(device) -> bool:
+    return WIDE_BVH["cuda" if str(device).startswith("cuda") else "cpu"]
+
+
+NODE4 = wp.types.matrix(shape=(6, 4), dtype=wp.float32)
+"""A wide node's four child boxes: rows lower x, y, z and upper x, y, z, a column per child, so that the slab
+test of all four is six vec4 operations."""
+CHILDREN4 = wp.types.vector(length=8, dtype=wp.int32)
+"""A wide node's four child references (as in :class:`FlatBvh`: >= 0 a wide node, < 0 a leaf) and their counts."""
+WIDE_STACK_SIZE = 3 * (STACK_SIZE // 2) + 1
+"""Entries of the wide traversal's stack. A binary tree within STACK_SIZE levels collapses to at most half as
+many wide levels, and each level leaves at most three children on the stack; the traversal writes one entry
+past the top before deciding to keep it."""
+
+
+@dataclass
+class WideBvh:
+    """A BVH4 over a mesh's triangles (:func:`collapse` of a :class:`FlatBvh`); node 0 is the root."""
+
+    nodes: np.ndarray
+    """(n, 6, 4) float32, in the layout of :data:`NODE4`; an unused slot has the box of :data:`EMPTY_BOX`."""
+    children: np.ndarray
+    """(n, 8) int32: four references, then their counts (an unused slot: leaf -1, count 0)."""
+    leaf_triangles: np.ndarray
+    """(m,) int32, as in the binary tree it came from (the leaves are the same)."""
+    depth: int
+    """Wide nodes on the longest path from the root."""
+
+
+def collapse(tree: FlatBvh) -> WideBvh:
+    """``tree`` as a BVH4 with the same leaves: each inner node at an even level becomes a wide node whose children
+    are its inner children's children and its leaf children (the plain collapse of a binary tree, as in Wald,
+    Benthin and Boulos, "Getting Rid of Packets", 2008). It halves the levels a ray goes down, and the four
+    boxes of a node are tested at once; on the CPU it traces 1.15-1.35 x as many rays per second
+    (benchmarks/bvh2_experiment.py)."""
+    kids = tree.children
+    n = len(kids)
+    level = np.zeros(n, np.int64)
+    frontier, d = np.array([0]), 0
+    while len(frontier):
+        level[frontier] = d
+        frontier = kids[frontier, :2].ravel()
+        frontier = frontier[frontier >= 0]
+        d += 1
+    wide = np.flatnonzero(level % 2 == 0)  # node 0 first: it is the root
+    index = np.full(n, -1, np.int64)
+    index[wide] = np.arange(len(wide))
+    nodes = np.full((len(wide), 6, 4), EMPTY_BOX, np.float32)
+    refs = np.full((len(wide), 4), -1, np.int64)
+    counts = np.zeros((len(wide), 4), np.int32)
+    for j in range(2):
+        child = kids[wide, j]
+        leaf = child < 0
+        # a leaf child keeps slot 2j; an inner child gives its two children slots 2j and 2j + 1
+        nodes[leaf, :3, 2 * j] = tree.nodes[wide[leaf], :, 2 * j]
+        nodes[leaf, 3:, 2 * j] = tree.nodes[wide[leaf], :, 2 * j + 1]
+        refs[leaf, 2 * j] = child[leaf]
+        counts[leaf, 2 * j] = kids[wide[leaf], 2 + j]
+        inner = child[~leaf]
+        for g in range(2):
+            nodes[~leaf, :3, 2 * j + g] = tree.nodes[inner, :, 2 * g]
+            nodes[~leaf, 3:, 2 * j + g] = tree.nodes[inner, :, 2 * g + 1]
+            grand = kids[inner, g]
+            refs[~leaf, 2 * j + g] = np.where(grand >= 0, index[np.maximum(grand, 0)], grand)
+            counts[~leaf, 2 * j + g] = kids[inner, 2 + g]
+    if (d + 1) // 2 > STACK_SIZE // 2:
+        raise TreeTooDeep(f"the BVH is {d} levels deep, more than the wide traversal's stack allows")
+    children = np.concatenate([refs.astype(np.int32), counts], axis=1)
+    return WideBvh(nodes, children, tree.leaf_triangles, (d + 1) // 2)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .bvh import uses_wide_bvh
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Scene
 
 
@@ -33,6 +34,9 @@ class Features:
     split_lights: bool = False
     """Few light objects: next-event estimation samples every one of them at each vertex (see
     ``splits_lights``) instead of picking one."""
+    wide_bvh: bool = False
+    """Meshes are traced through wide trees (bvh.WideBvh) instead of binary ones: a choice per kind of device
+    (bvh.WIDE_BVH), not the scene's."""
 
 
 SPLIT_MAX_LIGHTS = 8
@@ -68,7 +72,8 @@ PATTERNS = ("SOBOL_BURLEY", "RANDOM")
 """Sampling patterns: Owen-scrambled Sobol (qmc.py; the default, as in Cycles) or independent random numbers."""
 
 
-def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
+def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY", device: str = "cpu") -> Features:
+    """What ``scene`` needs of the integrator, sampled with ``pattern``, on ``device``."""
     if pattern not in PATTERNS:
         raise ValueError(f"sampling pattern {pattern!r}: expected one of {PATTERNS}")
     cam = scene.camera
@@ -85,6 +90,7 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY") -> Features:
         split_lights=splits_lights(scene),
         tree_lights=tree_lights(scene),
         random_pattern=pattern == "RANDOM",
+        wide_bvh=uses_wide_bvh(device),
     )
 
 

@@ -159,7 +159,7 @@ def direct(radiance: wp.vec3, shadow_rays: int) -> Direct:
 @wp.func
 def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, lights: LightSet, tri: int, pmf: float,
                          p: wp.vec3, p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
-                         instanced: bool) -> Direct:
+                         instanced: bool, wide: bool) -> Direct:
     """Reflected radiance at p from one point on emissive triangle ``tri`` (already picked with probability
     ``pmf``), MIS-weighted against cosine sampling; f cos / pdf with f = albedo / π."""
     ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points, u1, u2)
@@ -177,7 +177,7 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, ligh
     light_pdf = pdf_emissive_triangle(pmf, lights.areas[tri], dist, cos_light)
     # Aim at the light point moved off the light towards us, and stop just before it.
     target = offset_ray_origin(ls.position, ls.error, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced):
+    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide):
         return direct(wp.vec3(0.0), 1)
     w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
     return direct((w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, mats.emission[geo.triangle_material[tri]]), 1)
@@ -186,7 +186,7 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, ligh
 @wp.func
 def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, pmf: float, p: wp.vec3,
                       p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
-                      instanced: bool) -> Direct:
+                      instanced: bool, wide: bool) -> Direct:
     """Reflected radiance at p from one sample of light object ``alight``, divided by the probability ``pmf``
     that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
     als = sample_light(alight, p, u1, u2)
@@ -197,10 +197,10 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: AnalyticLight, p
         return direct(wp.vec3(0.0), 0)
     blocked = bool(False)
     if alight.kind == SUN:
-        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced)
+        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced, wide)
     else:
         target = offset_ray_origin(als.position, als.error, als.normal)
-        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced)
+        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide)
     if blocked:
         return direct(wp.vec3(0.0), 1)
     weight = cos_surface * INV_PI / pmf
@@ -260,6 +260,7 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
     INSTANCES = features.instances
     SPLIT = features.split_lights
     TREE = features.tree_lights
+    WIDE = features.wide_bvh
     draw = random_block if features.random_pattern else sobol_block
 
     def trace_paths(
@@ -311,7 +312,7 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
             prev_ns = wp.vec3(0.0, 0.0, 1.0)
 
             for bounce in range(max_bounces + 1):
-                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES))
+                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES), wp.static(WIDE))
                 rays += 1
                 if wp.static(HIT_LIGHTS):
                     radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
@@ -376,12 +377,12 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
                     # entry -1: the tree found no emitter that can light p.
                     if entry >= 0 and entry < lights.num_triangles:
                         d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], choice.pmf, p,
-                                                 p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
+                                                 p_out, n, ns, rho, u1, u2, wp.static(INSTANCES), wp.static(WIDE))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                     elif entry >= 0 and wp.static(ANALYTIC and not SPLIT):
                         d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], choice.pmf,
-                                              p, p_out, n, ns, rho, u1, u2, wp.static(INSTANCES))
+                                              p, p_out, n, ns, rho, u1, u2, wp.static(INSTANCES), wp.static(WIDE))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
@@ -394,7 +395,7 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
                             u1 = u_light[2]
                             u2 = u_light[3]
                             d = direct_from_light(geo, inst, alight, alight.pmf, p, p_out, n, ns, rho, u1, u2,
-                                                  wp.static(INSTANCES))
+                                                  wp.static(INSTANCES), wp.static(WIDE))
                             radiance += wp.cw_mul(throughput, d.radiance)
                             rays += d.shadow_rays
 

@@ -48,10 +48,11 @@ class Renderer:
         self.max_bounces = max(0, int(max_bounces))
         self.seed = int(seed)
         self.gpu = wp.get_device(device).is_cuda
-        self.features = features_of(self.scene, pattern)
+        self.features = features_of(self.scene, pattern, device)
         self.cuda_launch = cuda_launch if self.gpu else DEFAULT_CUDA_LAUNCH  # no other kernel to build on a CPU
         self.kernel = trace_kernel(self.features, self.cuda_launch)
-        self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights)
+        self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights,
+                                   wide_bvh=self.features.wide_bvh)
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
         # Nothing emits and the world is black: every path carries zero, so the image is black at once (a

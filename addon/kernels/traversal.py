@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .bvh import NODE, STACK_SIZE
+from .bvh import CHILDREN4, NODE, NODE4, STACK_SIZE, WIDE_STACK_SIZE
 from .offset import GAMMA_7, SQRT_3, barycentric_point, max_abs
 
 MISS = wp.constant(1.0e38)
@@ -22,10 +22,15 @@ MISS = wp.constant(1.0e38)
 
 @wp.struct
 class TriangleBvh:
-    """One or more meshes' trees (bvh.FlatBvh, concatenated: each mesh's root is a node index)."""
+    """One or more meshes' trees, concatenated (each mesh's root is a node index): binary (bvh.FlatBvh, in
+    ``nodes`` and ``children``) or wide (bvh.WideBvh, in ``wide_nodes`` and ``wide_children``), as
+    upload.WIDE_BVH chooses for the device; the other pair holds one unused element."""
     nodes: wp.array(dtype=NODE)
     children: wp.array(dtype=wp.vec4i)
     """Per inner node: child 0, child 1 (>= 0 an inner node, < 0 a leaf -(first slot) - 1), their counts."""
+    wide_nodes: wp.array(dtype=NODE4)
+    wide_children: wp.array(dtype=CHILDREN4)
+    """Per wide node: four references (as in ``children``), then their counts."""
     leaf_points: wp.array(dtype=wp.vec3)
     """Three vertices per leaf slot, so that a leaf's triangles are read without lookups."""
     leaf_triangles: wp.array(dtype=wp.int32)
@@ -197,13 +202,25 @@ def intersect_triangle(r: ShearedRay, p0: wp.vec3, p1: wp.vec3, p2: wp.vec3, t_m
 
 
 @wp.func
-def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool) -> SurfaceHit:
-    """The nearest triangle of the mesh whose tree starts at inner node ``root``, along o + t d, t in
-    [0, t_max), or with ``any_hit`` the first one found (``instance`` is left -1).
+def intersect_leaf(bvh: TriangleBvh, first: int, count: int, r: ShearedRay, h: SurfaceHit) -> SurfaceHit:
+    """The nearest of leaf slots first .. first + count - 1 closer than h.t, recorded in h."""
+    for k in range(first, first + count):
+        tri = intersect_triangle(r, bvh.leaf_points[3 * k], bvh.leaf_points[3 * k + 1], bvh.leaf_points[3 * k + 2],
+                                 h.t)
+        if tri.t >= 0.0:
+            h.found = True
+            h.t = tri.t
+            h.u = tri.u
+            h.v = tri.v
+            h.slot = k
+    return h
 
-    A BVH2 walk (Aila and Laine 2009): both child boxes of an inner node are tested, the nearer child is taken
-    next and the farther one goes onto a stack (with its triangle count, if it is a leaf)."""
-    r = shear_ray(o, d)
+
+@wp.func
+def binary_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit: bool) -> SurfaceHit:
+    """bvh_query over a binary tree: both child boxes of an inner node are tested, the nearer child is taken
+    next and the farther one goes onto a stack (with its triangle count, if it is a leaf) (Aila and Laine
+    2009). Leaves fill ``found``, ``t``, ``u``, ``v`` and ``slot``."""
     h = SurfaceHit()
     h.t = t_max
     h.instance = -1
@@ -235,16 +252,7 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
                 count = kids[3]
                 continue
         else:
-            first = -node - 1
-            for k in range(first, first + count):
-                tri = intersect_triangle(r, bvh.leaf_points[3 * k], bvh.leaf_points[3 * k + 1],
-                                         bvh.leaf_points[3 * k + 2], h.t)
-                if tri.t >= 0.0:
-                    h.found = True
-                    h.t = tri.t
-                    h.u = tri.u
-                    h.v = tri.v
-                    h.slot = k
+            h = intersect_leaf(bvh, -node - 1, count, r, h)
             if any_hit and h.found:
                 return h
         if depth == 0:
@@ -252,6 +260,106 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
         depth -= 1
         node = stack[depth]
         count = stack_count[depth]
+    return h
+
+
+@wp.func
+def order_pair(da: float, ra: int, ca: int, db: float, rb: int, cb: int):
+    """Two (distance, reference, count) entries, the nearer first (branch-free: a compare and selects)."""
+    swap = db < da
+    return (wp.where(swap, db, da), wp.where(swap, rb, ra), wp.where(swap, cb, ca),
+            wp.where(swap, da, db), wp.where(swap, ra, rb), wp.where(swap, ca, cb))
+
+
+@wp.func
+def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit: bool) -> SurfaceHit:
+    """bvh_query over a wide tree (bvh.WideBvh): the four child boxes of a node are slab-tested together as vec4s,
+    the children met are sorted by entry distance (a five-comparison sorting network), the nearest is taken
+    next and the others go onto the stack, farthest first, so that they come back nearest first."""
+    h = SurfaceHit()
+    h.t = t_max
+    h.instance = -1
+    stack = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    stack_count = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    depth = int(0)
+    node = root
+    count = int(0)
+    ox = wp.vec4(r.o[0])
+    oy = wp.vec4(r.o[1])
+    oz = wp.vec4(r.o[2])
+    ix = wp.vec4(r.inv_d[0])
+    iy = wp.vec4(r.inv_d[1])
+    iz = wp.vec4(r.inv_d[2])
+    zero = wp.vec4(0.0)
+    while True:
+        if node >= 0:
+            b = bvh.wide_nodes[node]
+            x0 = wp.cw_mul(b[0] - ox, ix)
+            y0 = wp.cw_mul(b[1] - oy, iy)
+            z0 = wp.cw_mul(b[2] - oz, iz)
+            x1 = wp.cw_mul(b[3] - ox, ix)
+            y1 = wp.cw_mul(b[4] - oy, iy)
+            z1 = wp.cw_mul(b[5] - oz, iz)
+            enter = wp.max(wp.max(wp.min(x0, x1), wp.min(y0, y1)), wp.max(wp.min(z0, z1), zero))
+            # The exit grows by 1 + 2 gamma(3), as in box_entry.
+            leave = wp.min(wp.min(wp.max(x0, x1), wp.max(y0, y1)), wp.min(wp.max(z0, z1), wp.vec4(h.t))) * 1.0000004
+            k = bvh.wide_children[node]
+            d0 = wp.where(enter[0] <= leave[0], enter[0], MISS)
+            d1 = wp.where(enter[1] <= leave[1], enter[1], MISS)
+            d2 = wp.where(enter[2] <= leave[2], enter[2], MISS)
+            d3 = wp.where(enter[3] <= leave[3], enter[3], MISS)
+            r0 = k[0]
+            r1 = k[1]
+            r2 = k[2]
+            r3 = k[3]
+            c0 = k[4]
+            c1 = k[5]
+            c2 = k[6]
+            c3 = k[7]
+            # Sorting network on four: (0,1) (2,3) (0,2) (1,3) (1,2).
+            d0, r0, c0, d1, r1, c1 = order_pair(d0, r0, c0, d1, r1, c1)
+            d2, r2, c2, d3, r3, c3 = order_pair(d2, r2, c2, d3, r3, c3)
+            d0, r0, c0, d2, r2, c2 = order_pair(d0, r0, c0, d2, r2, c2)
+            d1, r1, c1, d3, r3, c3 = order_pair(d1, r1, c1, d3, r3, c3)
+            d1, r1, c1, d2, r2, c2 = order_pair(d1, r1, c1, d2, r2, c2)
+            # Each is written, and kept (the top moves up) only if the ray meets it.
+            stack[depth] = r3
+            stack_count[depth] = c3
+            depth += wp.where(d3 < MISS, 1, 0)
+            stack[depth] = r2
+            stack_count[depth] = c2
+            depth += wp.where(d2 < MISS, 1, 0)
+            stack[depth] = r1
+            stack_count[depth] = c1
+            depth += wp.where(d1 < MISS, 1, 0)
+            if d0 < MISS:
+                node = r0
+                count = c0
+                continue
+        else:
+            h = intersect_leaf(bvh, -node - 1, count, r, h)
+            if any_hit and h.found:
+                return h
+        if depth == 0:
+            break
+        depth -= 1
+        node = stack[depth]
+        count = stack_count[depth]
+    return h
+
+
+@wp.func
+def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool,
+              wide: bool) -> SurfaceHit:
+    """The nearest triangle of the mesh whose tree starts at node ``root``, along o + t d, t in [0, t_max), or
+    with ``any_hit`` the first one found (``instance`` is left -1). ``wide`` (a compile-time constant,
+    Features.wide_bvh) says which of the tree's layouts to walk."""
+    r = shear_ray(o, d)
+    h = SurfaceHit()
+    if wide:
+        h = wide_query(bvh, root, r, t_max, any_hit)
+    else:
+        h = binary_query(bvh, root, r, t_max, any_hit)
     if h.found:
         h.face = bvh.leaf_triangles[h.slot]
         p0 = bvh.leaf_points[3 * h.slot]
@@ -261,9 +369,10 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
 
 @wp.func
 def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float,
-                instanced: bool) -> SurfaceHit:
-    """The nearest surface along the ray (unit d) within t_max. ``instanced`` is a compile-time constant."""
-    h = bvh_query(geo.bvh, 0, o, d, t_max, False)
+                instanced: bool, wide: bool) -> SurfaceHit:
+    """The nearest surface along the ray (unit d) within t_max. ``instanced`` and ``wide`` are compile-time
+    constants (Features)."""
+    h = bvh_query(geo.bvh, 0, o, d, t_max, False, wide)
     if instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
         i = int(0)
@@ -271,7 +380,7 @@ def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max:
             m = inst.to_object[i]
             ol = wp.transform_point(m, o)
             dl = wp.transform_vector(m, d)
-            qi = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], ol, dl, h.t, False)
+            qi = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], ol, dl, h.t, False, wide)
             if qi.found and qi.t < h.t:
                 h.found = True
                 h.t = qi.t
@@ -285,9 +394,10 @@ def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max:
 
 
 @wp.func
-def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, instanced: bool) -> bool:
+def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, instanced: bool,
+             wide: bool) -> bool:
     """Whether anything lies on the ray before t_max (in units of |d|): shadow rays."""
-    if bvh_query(geo.bvh, 0, o, d, t_max, True).found:
+    if bvh_query(geo.bvh, 0, o, d, t_max, True, wide).found:
         return True
     if instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
@@ -295,7 +405,7 @@ def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: fl
         while wp.bvh_query_next(query, i, t_max * wp.length(d)):
             m = inst.to_object[i]
             if bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], wp.transform_point(m, o),
-                         wp.transform_vector(m, d), t_max, True).found:
+                         wp.transform_vector(m, d), t_max, True, wide).found:
                 return True
     return False
 

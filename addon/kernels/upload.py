@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .bvh import NODE, FlatBvh, TreeTooDeep, build_bvh, concatenate, leaf_points
+from .bvh import CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_bvh, collapse, concatenate, leaf_points
 from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
@@ -82,29 +82,39 @@ def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
     return wp.array(a, dtype=dtype, device=device, copy=False)
 
 
-def mesh_bvh(points: wp.array, indices: wp.array) -> FlatBvh:
-    """A mesh's BVH (Warp's ``MESH_BVH_BUILDER``, leaves of ``mesh_leaf_size``), laid out by bvh.py."""
+def mesh_bvh(points: wp.array, indices: wp.array, wide: bool = False) -> FlatBvh | WideBvh:
+    """A mesh's BVH (Warp's ``MESH_BVH_BUILDER``, leaves of ``mesh_leaf_size``), laid out by bvh.py, binary or
+    (``wide``) collapsed to a BVH4."""
     device, n = str(points.device), indices.shape[0] // 3
+    leaf = mesh_leaf_size(device, n)
     try:
-        return build_bvh(points, indices, mesh_bvh_builder(device, n), mesh_leaf_size(device, n))
+        tree = build_bvh(points, indices, mesh_bvh_builder(device, n), leaf)
+        return collapse(tree) if wide else tree
     except TreeTooDeep:  # another builder went deeper than the stack: SAH stops splitting in time
-        return build_bvh(points, indices, "sah", mesh_leaf_size(device, n))
+        tree = build_bvh(points, indices, "sah", leaf)
+        return collapse(tree) if wide else tree
 
 
-def upload_triangle_bvh(tree: FlatBvh, points: wp.array, device: str, indices: wp.array | None = None) -> TriangleBvh:
+def upload_triangle_bvh(tree: FlatBvh | WideBvh, points: wp.array, device: str,
+                        indices: wp.array | None = None) -> TriangleBvh:
     """``tree`` on ``device``, its leaves' vertices gathered from ``points`` and ``indices`` (three per
-    triangle), or, without ``indices``, ``points`` those vertices already (three per leaf slot)."""
+    triangle), or, without ``indices``, ``points`` those vertices already (three per leaf slot). The pair of
+    node arrays of the other width holds one unused element."""
     b = TriangleBvh()
-    b.nodes = wp.array(tree.nodes, dtype=NODE, device=device)
-    b.children = device_array(tree.children, wp.vec4i, device)
+    wide = isinstance(tree, WideBvh)
+    b.nodes = wp.zeros(1, dtype=NODE, device=device) if wide else wp.array(tree.nodes, dtype=NODE, device=device)
+    b.children = device_array(np.zeros((0, 4), np.int32) if wide else tree.children, wp.vec4i, device)
+    b.wide_nodes = (wp.array(tree.nodes, dtype=NODE4, device=device) if wide
+                    else wp.zeros(1, dtype=NODE4, device=device))
+    b.wide_children = device_array(tree.children if wide else np.zeros((0, 8), np.int32), CHILDREN4, device)
     b.leaf_triangles = device_array(tree.leaf_triangles, wp.int32, device)
     b.leaf_points = points if indices is None else leaf_points(points, indices, b.leaf_triangles)
     return b
 
 
-def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceScene:
-    """Copy a sanitized scene to ``device`` and build its BVH (Warp's default builder for the device), and
-    the light tree if ``light_tree`` (features.tree_lights)."""
+def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: bool = False) -> DeviceScene:
+    """Copy a sanitized scene to ``device`` and build its BVHs (binary, or wide if ``wide_bvh``:
+    features.wide_bvh), and the light tree if ``light_tree`` (features.tree_lights)."""
     init_warp()
     tris = np.ascontiguousarray(scene.triangles, np.int32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
@@ -122,7 +132,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
 
     points = device_array(verts, wp.vec3, device)
     indices = device_array(flat, wp.int32, device)
-    world_bvh = mesh_bvh(points, indices)
+    world_bvh = mesh_bvh(points, indices, wide_bvh)
 
     geo = Geometry()
     geo.bvh = upload_triangle_bvh(world_bvh, points, device, indices)
@@ -165,7 +175,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False) -> DeviceS
         triangle_entry[selection.triangles] = np.arange(len(selection.triangles), dtype=np.int32)
     ls.triangle_entry = device_array(triangle_entry, wp.int32, device)
 
-    instances, instance_objects = upload_instances(scene, device, smooth)
+    instances, instance_objects = upload_instances(scene, device, smooth, wide_bvh)
 
     return DeviceScene(
         device=device,
@@ -316,7 +326,7 @@ def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.repeat(n[:, None, :], 3, axis=1).astype(np.float32)
 
 
-def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceSet, list]:
+def upload_instances(scene: Scene, device: str, smooth: bool, wide: bool) -> tuple[InstanceSet, list]:
     """Each unique mesh's BVH (one TriangleBvh for all), the instance transforms both ways, and a BVH over
     instance bounds."""
     I = scene.instances
@@ -333,7 +343,7 @@ def upload_instances(scene: Scene, device: str, smooth: bool) -> tuple[InstanceS
     trees, corners = [], []
     for v, t in meshes or [stand_in]:
         points, indices = device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)
-        trees.append(mesh_bvh(points, indices))
+        trees.append(mesh_bvh(points, indices, wide))
         corners.append(leaf_points(points, indices, device_array(trees[-1].leaf_triangles, wp.int32, device)))
     tree, roots = concatenate(trees)
     all_corners = wp.empty(sum(c.shape[0] for c in corners), dtype=wp.vec3, device=device)
