@@ -7,12 +7,13 @@
 #   benchmarks/device_run.sh quick     the Cornell box against two older kernels, and rays/s at 1e6 and 1e7 triangles
 #   benchmarks/device_run.sh launch    speed per CUDA launch (threads per block, and blocks per multiprocessor
 #                                      that cap the registers: integrator.CudaLaunch), every bench scene
-#   benchmarks/device_run.sh traversal our BVH2 traversal against Warp's mesh_query_ray on diffuse rays, per
-#                                      Warp builder and leaf size (benchmarks/bvh2_experiment.py), and the renderer
-#                                      per Warp builder (SCENES: the .npz files, default every bench scene)
+#   benchmarks/device_run.sh traversal our BVH2 and BVH4 traversals against Warp's mesh_query_ray on diffuse rays,
+#                                      per Warp builder and leaf size (benchmarks/bvh2_experiment.py), and the
+#                                      renderer per Warp builder and BVH width (SCENES: the .npz files, default
+#                                      every bench scene)
 #   benchmarks/device_run.sh ab        each scene (SCENES) rendered by an older checkout (OLD, a .gpu/old_* folder) and
-#                                      by this one with each of Warp's BVH builders (BUILDERS), same card, same
-#                                      samples (1024², 256 spp)
+#                                      by this one with each of Warp's BVH builders (BUILDERS) and BVH widths,
+#                                      same card, same samples (1024², 256 spp)
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
 # Needs .gpu/ (ignored): cornell_box.npz (in the format of old_*/ too, for their runs), bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
@@ -75,7 +76,7 @@ traversal)
   done
   for s in ${SCENES:-.gpu/bench/cornell.npz .gpu/bench/many_lights.npz .gpu/bench/instanced.npz .gpu-big/million.npz}; do
     [ -f "$s" ] && python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 \
-      --builder lbvh sah cubql --json "$OUT/builder.jsonl"
+      --builder lbvh sah cubql --bvh binary wide --json "$OUT/builder.jsonl"
   done
   ;;
 ab)
@@ -84,7 +85,7 @@ ab)
     (cd "${OLD:-.gpu/old_0c12295}" && python3 benchmarks/render_npz.py "$OLDPWD/$s" --device cuda:0 --samples 256 \
       --size 1024 --json "$OUT/ab_old.jsonl" | sed "s/^/OLD /")
     python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --json "$OUT/ab_new.jsonl" \
-      --builder ${BUILDERS:-lbvh sah cubql} | sed 's/^/NEW /'
+      --builder ${BUILDERS:-lbvh sah cubql} --bvh binary wide | sed 's/^/NEW /'
   done
   ;;
 compare)

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 
 import numpy as np
+import warp as wp
 
 from addon.kernels import Renderer, Scene, render_progressive
+from addon.kernels.device import init_warp
 from addon.kernels.scene import Instances
+from addon.kernels.traversal import Geometry, InstanceSet, closest_hit, occluded
+from addon.kernels.upload import upload_scene
+from addon.kernels.validate import sanitize_scene
 from tests.analytic_scenes import look_at_camera, uv_sphere
 from tests.stats import assert_agrees
 
@@ -89,3 +94,49 @@ def test_instances_render_as_the_flattened_scene(device):
     print(f"\nMEASURED instances vs flattened on {device}: image mean "
           f"{(images[0].mean() / images[1].mean() - 1) * 100:+.2f} %, largest region |z| "
           f"{max(np.abs(v).max() for v in z.values()):.2f}")
+
+
+@wp.kernel
+def scene_hits(geo: Geometry, inst: InstanceSet, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
+               instanced: bool, wide: bool, ts: wp.array(dtype=float), shadow: wp.array(dtype=wp.vec2i)):
+    i = wp.tid()
+    h = closest_hit(geo, inst, origins[i], dirs[i], 1.0e30, instanced, wide)
+    ts[i] = wp.where(h.found, h.t, -1.0)
+    if h.found:
+        # something before a limit just past the hit, nothing before one just short of it
+        shadow[i] = wp.vec2i(wp.where(occluded(geo, inst, origins[i], dirs[i], h.t * 1.001, instanced, wide), 1, 0),
+                             wp.where(occluded(geo, inst, origins[i], dirs[i], h.t * 0.999, instanced, wide), 1, 0))
+
+
+def test_instance_traversal_finds_the_flattened_hits(device):
+    """Ray by ray, the instanced scene's closest hits and shadow rays (through the top-level tree, binary and
+    wide) are the flattened scene's: the same distances, to float32 rounding of the transforms."""
+    init_warp()
+    rng = np.random.default_rng(4)
+    n = 4000
+    origins = np.column_stack([rng.uniform(-5, 5, n), rng.uniform(-5, 5, n), rng.uniform(2.0, 5.0, n)])
+    targets = np.column_stack([rng.uniform(-4, 4, n), rng.uniform(-4, 4, n), rng.uniform(0.0, 1.4, n)])
+    dirs = targets - origins
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    o = wp.array(origins.astype(np.float32), dtype=wp.vec3, device=device)
+    d = wp.array(dirs.astype(np.float32), dtype=wp.vec3, device=device)
+    results = {}
+    for instanced in (False, True):
+        scene, _ = sanitize_scene(spheres_scene(instanced))
+        for wide in (False, True):
+            ds = upload_scene(scene, device, wide_bvh=wide)
+            ts = wp.zeros(n, dtype=float, device=device)
+            shadow = wp.zeros(n, dtype=wp.vec2i, device=device)
+            wp.launch(scene_hits, n, [ds.geometry, ds.instances, o, d, instanced, wide, ts, shadow], device=device)
+            results[instanced, wide] = ts.numpy(), shadow.numpy()
+    flat_t = results[False, False][0]
+    hit = flat_t > 0
+    assert hit.mean() > 0.9
+    for (instanced, wide), (t, shadow) in results.items():
+        what = f"{'instanced' if instanced else 'flattened'}, {'wide' if wide else 'binary'} BVH"
+        assert np.array_equal(t > 0, hit), f"{what}: {np.sum((t > 0) != hit)} rays hit differently"
+        rel = np.abs(t[hit] - flat_t[hit]) / flat_t[hit]
+        assert rel.max() < 1e-4, f"{what}: t differs by {rel.max():.2e}"
+        assert np.all(shadow[hit, 0] == 1) and np.all(shadow[hit, 1] == 0), f"{what}: shadow rays wrong"
+    print(f"\nMEASURED instance traversal on {device}: {hit.sum()} hits of {n} rays the same through both top-level "
+          "trees as flattened")

@@ -48,7 +48,7 @@ class FlatBvh:
     children: np.ndarray
     """(n, 4) int32: child 0, child 1, count 0, count 1."""
     leaf_triangles: np.ndarray
-    """(m,) int32: the mesh triangle in each leaf slot."""
+    """(m,) int32: the mesh triangle in each leaf slot (in a top-level tree, the instance)."""
     depth: int
     """Inner nodes on the longest path from the root."""
 
@@ -112,6 +112,15 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
     lowers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     uppers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     wp.launch(triangle_boxes, num_triangles, [points, indices, lowers, uppers], device=device)
+    return build_box_bvh(lowers, uppers, builder, leaf_size)
+
+
+def build_box_bvh(lowers: wp.array, uppers: wp.array, builder: str | None = None,
+                  leaf_size: int | None = None) -> FlatBvh:
+    """Warp's BVH over boxes (``lowers``, ``uppers``: one per item, triangles or instances), built as
+    :func:`build_bvh` builds it, laid out as a :class:`FlatBvh` whose ``leaf_triangles`` are the items."""
+    device = str(lowers.device)
+    num_triangles = lowers.shape[0]
     bvh = wp.Bvh(lowers, uppers, constructor=builder, leaf_size=leaf_size or 4)
     head = native_head(bvh, device)
     if head.num_items != num_triangles or not 0 < head.max_nodes <= max(2 * num_triangles - 1, 1):

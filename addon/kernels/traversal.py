@@ -1,12 +1,15 @@
-"""Ray queries over the whole scene, through a BVH traversal of our own (:func:`bvh_query`, over bvh.py's
-layout of the trees Warp builds): the flattened world-space mesh and, where the scene has them, instances (a
-top-level BVH over instance bounds, Warp's, then each unique mesh's tree, rays moved into object space).
+"""Ray queries over the whole scene, through BVH traversals of our own (:func:`bvh_query`, over bvh.py's
+layouts of the trees Warp builds): the flattened world-space mesh and, where the scene has them, instances (a
+top-level BVH over instance bounds, then each unique mesh's tree, rays moved into object space). Each tree is
+binary, or collapsed to a BVH4 (bvh.WIDE_BVH per kind of device, Features.wide_bvh in the kernel): with wide
+trees the top level is ours too (:func:`instance_query`, nearest instance first), with binary ones Warp's.
 
 The object-space ray keeps the world direction's scale (it is not renormalized), so ``t`` is the same world
 distance in every instance and the closest hit over all of them is a plain minimum. Warp's top-level query
-visits candidates in no particular order; each mesh query is bounded by the best t so far. Our stack holds 32
-entries, as Warp's does; bvh.py refuses a deeper tree and upload.py builds that mesh's with SAH instead,
-which stops splitting in time (../shared/docs/warp.md).
+visits candidates in no particular order; each mesh query is bounded by the best t so far. The binary stack
+holds 32 entries, as Warp's does (the wide one what a collapsed tree of that depth needs); bvh.py refuses a
+deeper tree and upload.py builds that mesh's with SAH instead, which stops splitting in time
+(../shared/docs/warp.md).
 """
 
 from __future__ import annotations
@@ -51,6 +54,12 @@ class Geometry:
 @wp.struct
 class InstanceSet:
     tlas: wp.uint64
+    """Warp's BVH over the instances' world bounds, walked by the binary traversal (0 with a wide one)."""
+    top_nodes: wp.array(dtype=NODE4)
+    top_children: wp.array(dtype=CHILDREN4)
+    """The same bounds' wide tree (bvh.WideBvh), walked by the wide traversal (one unused node otherwise)."""
+    top_items: wp.array(dtype=wp.int32)
+    """The instance in each of the wide tree's leaf slots."""
     count: int
     bvh: TriangleBvh
     """Every unique mesh's tree."""
@@ -271,11 +280,98 @@ def order_pair(da: float, ra: int, ca: int, db: float, rb: int, cb: int):
             wp.where(swap, da, db), wp.where(swap, ra, rb), wp.where(swap, ca, cb))
 
 
+@wp.struct
+class WideRay:
+    """A ray's slab-test constants, each repeated over the four lanes of a wide node."""
+    ox: wp.vec4
+    oy: wp.vec4
+    oz: wp.vec4
+    ix: wp.vec4
+    iy: wp.vec4
+    iz: wp.vec4
+
+
+@wp.func
+def wide_ray(r: ShearedRay) -> WideRay:
+    w = WideRay()
+    w.ox = wp.vec4(r.o[0])
+    w.oy = wp.vec4(r.o[1])
+    w.oz = wp.vec4(r.o[2])
+    w.ix = wp.vec4(r.inv_d[0])
+    w.iy = wp.vec4(r.inv_d[1])
+    w.iz = wp.vec4(r.inv_d[2])
+    return w
+
+
+@wp.struct
+class WideVisit:
+    """A wide node's children in order of entry distance: distances ``d`` (MISS for one the ray does not meet),
+    references ``r`` and counts ``c`` (scalars: as vectors, the traversal was 3-4 % slower on the CPU)."""
+    d0: float
+    d1: float
+    d2: float
+    d3: float
+    r0: int
+    r1: int
+    r2: int
+    r3: int
+    c0: int
+    c1: int
+    c2: int
+    c3: int
+
+
+@wp.func
+def visit_wide(b: NODE4, k: CHILDREN4, w: WideRay, t_max: float) -> WideVisit:
+    """The four child boxes of a wide node slab-tested as vec4s within [0, t_max], and the children sorted by
+    where the ray enters them (a five-comparison sorting network, branch-free)."""
+    x0 = wp.cw_mul(b[0] - w.ox, w.ix)
+    y0 = wp.cw_mul(b[1] - w.oy, w.iy)
+    z0 = wp.cw_mul(b[2] - w.oz, w.iz)
+    x1 = wp.cw_mul(b[3] - w.ox, w.ix)
+    y1 = wp.cw_mul(b[4] - w.oy, w.iy)
+    z1 = wp.cw_mul(b[5] - w.oz, w.iz)
+    enter = wp.max(wp.max(wp.min(x0, x1), wp.min(y0, y1)), wp.max(wp.min(z0, z1), wp.vec4(0.0)))
+    # The exit grows by 1 + 2 gamma(3), as in box_entry.
+    leave = wp.min(wp.min(wp.max(x0, x1), wp.max(y0, y1)), wp.min(wp.max(z0, z1), wp.vec4(t_max))) * 1.0000004
+    d0 = wp.where(enter[0] <= leave[0], enter[0], MISS)
+    d1 = wp.where(enter[1] <= leave[1], enter[1], MISS)
+    d2 = wp.where(enter[2] <= leave[2], enter[2], MISS)
+    d3 = wp.where(enter[3] <= leave[3], enter[3], MISS)
+    r0 = k[0]
+    r1 = k[1]
+    r2 = k[2]
+    r3 = k[3]
+    c0 = k[4]
+    c1 = k[5]
+    c2 = k[6]
+    c3 = k[7]
+    # Sorting network on four: (0,1) (2,3) (0,2) (1,3) (1,2).
+    d0, r0, c0, d1, r1, c1 = order_pair(d0, r0, c0, d1, r1, c1)
+    d2, r2, c2, d3, r3, c3 = order_pair(d2, r2, c2, d3, r3, c3)
+    d0, r0, c0, d2, r2, c2 = order_pair(d0, r0, c0, d2, r2, c2)
+    d1, r1, c1, d3, r3, c3 = order_pair(d1, r1, c1, d3, r3, c3)
+    d1, r1, c1, d2, r2, c2 = order_pair(d1, r1, c1, d2, r2, c2)
+    v = WideVisit()
+    v.d0 = d0
+    v.d1 = d1
+    v.d2 = d2
+    v.d3 = d3
+    v.r0 = r0
+    v.r1 = r1
+    v.r2 = r2
+    v.r3 = r3
+    v.c0 = c0
+    v.c1 = c1
+    v.c2 = c2
+    v.c3 = c3
+    return v
+
+
 @wp.func
 def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit: bool) -> SurfaceHit:
-    """bvh_query over a wide tree (bvh.WideBvh): the four child boxes of a node are slab-tested together as vec4s,
-    the children met are sorted by entry distance (a five-comparison sorting network), the nearest is taken
-    next and the others go onto the stack, farthest first, so that they come back nearest first."""
+    """bvh_query over a wide tree (bvh.WideBvh): at each node the children met (visit_wide) are taken nearest
+    first, the others going onto the stack farthest first, so that they come back nearest first."""
     h = SurfaceHit()
     h.t = t_max
     h.instance = -1
@@ -284,57 +380,23 @@ def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit
     depth = int(0)
     node = root
     count = int(0)
-    ox = wp.vec4(r.o[0])
-    oy = wp.vec4(r.o[1])
-    oz = wp.vec4(r.o[2])
-    ix = wp.vec4(r.inv_d[0])
-    iy = wp.vec4(r.inv_d[1])
-    iz = wp.vec4(r.inv_d[2])
-    zero = wp.vec4(0.0)
+    w = wide_ray(r)
     while True:
         if node >= 0:
-            b = bvh.wide_nodes[node]
-            x0 = wp.cw_mul(b[0] - ox, ix)
-            y0 = wp.cw_mul(b[1] - oy, iy)
-            z0 = wp.cw_mul(b[2] - oz, iz)
-            x1 = wp.cw_mul(b[3] - ox, ix)
-            y1 = wp.cw_mul(b[4] - oy, iy)
-            z1 = wp.cw_mul(b[5] - oz, iz)
-            enter = wp.max(wp.max(wp.min(x0, x1), wp.min(y0, y1)), wp.max(wp.min(z0, z1), zero))
-            # The exit grows by 1 + 2 gamma(3), as in box_entry.
-            leave = wp.min(wp.min(wp.max(x0, x1), wp.max(y0, y1)), wp.min(wp.max(z0, z1), wp.vec4(h.t))) * 1.0000004
-            k = bvh.wide_children[node]
-            d0 = wp.where(enter[0] <= leave[0], enter[0], MISS)
-            d1 = wp.where(enter[1] <= leave[1], enter[1], MISS)
-            d2 = wp.where(enter[2] <= leave[2], enter[2], MISS)
-            d3 = wp.where(enter[3] <= leave[3], enter[3], MISS)
-            r0 = k[0]
-            r1 = k[1]
-            r2 = k[2]
-            r3 = k[3]
-            c0 = k[4]
-            c1 = k[5]
-            c2 = k[6]
-            c3 = k[7]
-            # Sorting network on four: (0,1) (2,3) (0,2) (1,3) (1,2).
-            d0, r0, c0, d1, r1, c1 = order_pair(d0, r0, c0, d1, r1, c1)
-            d2, r2, c2, d3, r3, c3 = order_pair(d2, r2, c2, d3, r3, c3)
-            d0, r0, c0, d2, r2, c2 = order_pair(d0, r0, c0, d2, r2, c2)
-            d1, r1, c1, d3, r3, c3 = order_pair(d1, r1, c1, d3, r3, c3)
-            d1, r1, c1, d2, r2, c2 = order_pair(d1, r1, c1, d2, r2, c2)
+            v = visit_wide(bvh.wide_nodes[node], bvh.wide_children[node], w, h.t)
             # Each is written, and kept (the top moves up) only if the ray meets it.
-            stack[depth] = r3
-            stack_count[depth] = c3
-            depth += wp.where(d3 < MISS, 1, 0)
-            stack[depth] = r2
-            stack_count[depth] = c2
-            depth += wp.where(d2 < MISS, 1, 0)
-            stack[depth] = r1
-            stack_count[depth] = c1
-            depth += wp.where(d1 < MISS, 1, 0)
-            if d0 < MISS:
-                node = r0
-                count = c0
+            stack[depth] = v.r3
+            stack_count[depth] = v.c3
+            depth += wp.where(v.d3 < MISS, 1, 0)
+            stack[depth] = v.r2
+            stack_count[depth] = v.c2
+            depth += wp.where(v.d2 < MISS, 1, 0)
+            stack[depth] = v.r1
+            stack_count[depth] = v.c1
+            depth += wp.where(v.d1 < MISS, 1, 0)
+            if v.d0 < MISS:
+                node = v.r0
+                count = v.c0
                 continue
         else:
             h = intersect_leaf(bvh, -node - 1, count, r, h)
@@ -368,12 +430,67 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
 
 
 @wp.func
+def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool) -> SurfaceHit:
+    """The nearest instanced triangle along o + t d, t in [0, t_max) (t in units of |d|), or with ``any_hit`` the
+    first one found: a walk of the wide top-level tree (nearest instance boxes first, each bounded by the best
+    t so far), and at each instance met a wide walk of its mesh's tree in object space."""
+    w = wide_ray(shear_ray(o, d))
+    h = SurfaceHit()
+    h.t = t_max
+    h.instance = -1
+    stack = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    stack_count = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    depth = int(0)
+    node = int(0)
+    count = int(0)
+    while True:
+        if node >= 0:
+            v = visit_wide(inst.top_nodes[node], inst.top_children[node], w, h.t)
+            stack[depth] = v.r3
+            stack_count[depth] = v.c3
+            depth += wp.where(v.d3 < MISS, 1, 0)
+            stack[depth] = v.r2
+            stack_count[depth] = v.c2
+            depth += wp.where(v.d2 < MISS, 1, 0)
+            stack[depth] = v.r1
+            stack_count[depth] = v.c1
+            depth += wp.where(v.d1 < MISS, 1, 0)
+            if v.d0 < MISS:
+                node = v.r0
+                count = v.c0
+                continue
+        else:
+            first = -node - 1
+            for k in range(first, first + count):
+                i = inst.top_items[k]
+                m = inst.to_object[i]
+                qi = bvh_query(inst.bvh, inst.mesh_root[inst.instance_mesh[i]], wp.transform_point(m, o),
+                               wp.transform_vector(m, d), h.t, any_hit, True)
+                if qi.found and qi.t < h.t:
+                    h = qi
+                    h.instance = i
+                    h.normal = wp.normalize(normal_matrix(m) @ qi.normal)
+                    if any_hit:
+                        return h
+        if depth == 0:
+            break
+        depth -= 1
+        node = stack[depth]
+        count = stack_count[depth]
+    return h
+
+
+@wp.func
 def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float,
                 instanced: bool, wide: bool) -> SurfaceHit:
     """The nearest surface along the ray (unit d) within t_max. ``instanced`` and ``wide`` are compile-time
     constants (Features)."""
     h = bvh_query(geo.bvh, 0, o, d, t_max, False, wide)
-    if instanced:
+    if instanced and wide:
+        hi = instance_query(inst, o, d, h.t, False)
+        if hi.found:
+            h = hi
+    elif instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
         i = int(0)
         while wp.bvh_query_next(query, i, h.t):
@@ -399,6 +516,8 @@ def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: fl
     """Whether anything lies on the ray before t_max (in units of |d|): shadow rays."""
     if bvh_query(geo.bvh, 0, o, d, t_max, True, wide).found:
         return True
+    if instanced and wide:
+        return instance_query(inst, o, d, t_max, True).found
     if instanced:
         query = wp.bvh_query_ray(inst.tlas, o, d)
         i = int(0)

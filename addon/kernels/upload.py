@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .bvh import CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_bvh, collapse, concatenate, leaf_points
+from .bvh import (CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_box_bvh, build_bvh, collapse, concatenate,
+                  leaf_points)
 from .camera import CameraParams, camera_params
 from .device import init_warp
 from .analytic_lights import AnalyticLight
@@ -65,6 +66,12 @@ LARGE_MESH_BVH_BUILDER = {"cpu": "cubql", "cuda": None}
 48 spp, two runs each): cuBQL's tree traces as fast at 1.6 M triangles (million: 0.89-0.92 against 0.90-0.95 M
 samples/s) and its setup is 0.6 s shorter (0.79-0.90 against 1.42-1.56 s), while on small meshes SAH's tree is
 5-13 % faster (cornell 1.43 against 1.35, many_lights 1.72 against 1.50, instanced 0.73 against 0.70)."""
+
+
+TOP_LEVEL_LEAF_SIZE = 1
+"""Most instances per leaf of the wide top-level tree (Warp's SAH builder on the instance bounds). Measured on
+the CPU (instanced, 2,500 instances, 160², 48 spp, two runs each): leaves of 1 / 2 / 4 give 1.13 / 1.03-1.07 /
+0.99 M samples/s, since each instance's own box is then tested in its parent node."""
 
 
 def mesh_bvh_builder(device: str, num_triangles: int) -> str | None:
@@ -379,7 +386,18 @@ def upload_instances(scene: Scene, device: str, smooth: bool, wide: bool) -> tup
         wlo, whi = (wlo - pad).astype(np.float32), (whi + pad).astype(np.float32)
     else:
         wlo = whi = np.full((1, 3), 1e30, np.float32)
-    tlas = wp.Bvh(wp.array(wlo, dtype=wp.vec3, device=device), wp.array(whi, dtype=wp.vec3, device=device))
-    keep.append(tlas)
-    s.tlas = tlas.id
+    lowers, uppers = wp.array(wlo, dtype=wp.vec3, device=device), wp.array(whi, dtype=wp.vec3, device=device)
+    if wide:
+        top = collapse(build_box_bvh(lowers, uppers, "sah", TOP_LEVEL_LEAF_SIZE))
+        s.tlas = wp.uint64(0)
+        s.top_nodes = wp.array(top.nodes, dtype=NODE4, device=device)
+        s.top_children = device_array(top.children, CHILDREN4, device)
+        s.top_items = device_array(top.leaf_triangles, wp.int32, device)
+    else:
+        tlas = wp.Bvh(lowers, uppers)
+        keep.append(tlas)
+        s.tlas = tlas.id
+        s.top_nodes = wp.zeros(1, dtype=NODE4, device=device)
+        s.top_children = wp.zeros(1, dtype=CHILDREN4, device=device)
+        s.top_items = wp.zeros(1, dtype=wp.int32, device=device)
     return s, keep
