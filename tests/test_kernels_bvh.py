@@ -13,7 +13,7 @@ import warp as wp
 from addon.kernels.device import init_warp
 from addon.kernels.traversal import Geometry, bvh_query
 from addon.kernels.upload import upload_triangle_bvh
-from addon.kernels.bvh import build_bvh, collapse
+from addon.kernels.bvh import build_bvh, build_bvh_in_halves, collapse
 
 
 @wp.kernel
@@ -38,12 +38,16 @@ def any_hits(geo: Geometry, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dty
 def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
              leaf_size: int | None = None, wide: bool = False) -> Geometry:
     """The arrays of the renderer's Geometry that the traversal reads, for Warp's ``builder`` tree (collapsed
-    to a BVH4 if ``wide``)."""
+    to a BVH4 if ``wide``; builder "halves": the CPU's build of large meshes, two SAH halves joined)."""
     points = wp.array(v, dtype=wp.vec3, device=device)
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
-    tree = build_bvh(points, indices, builder, leaf_size)
+    if builder == "halves":
+        tree = build_bvh_in_halves(points, t, "sah", leaf_size, wide)
+    else:
+        tree = build_bvh(points, indices, builder, leaf_size)
+        tree = collapse(tree) if wide else tree
     geo = Geometry()
-    geo.bvh = upload_triangle_bvh(collapse(tree) if wide else tree, points, device, indices)
+    geo.bvh = upload_triangle_bvh(tree, points, device, indices)
     return geo
 
 
@@ -106,7 +110,7 @@ def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
 
 
 def builders_for(device: str) -> list[str | None]:
-    return [None, "sah", "median", "cubql"] if device == "cpu" else [None, "lbvh", "sah", "cubql"]
+    return [None, "sah", "median", "cubql", "halves"] if device == "cpu" else [None, "lbvh", "sah", "cubql"]
 
 
 @pytest.mark.parametrize("shape", ["geometric_series", "stacked", "one_triangle"])

@@ -15,6 +15,7 @@ sits in exactly one leaf, every child box lies inside its parent's, and the tree
 from __future__ import annotations
 
 import ctypes
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -337,3 +338,76 @@ def collapse(tree: FlatBvh) -> WideBvh:
         raise TreeTooDeep(f"the BVH is {d} levels deep, more than the wide traversal's stack allows")
     children = np.concatenate([refs.astype(np.int32), counts], axis=1)
     return WideBvh(nodes, children, tree.leaf_triangles, (d + 1) // 2)
+
+
+def root_box(tree: FlatBvh | WideBvh) -> tuple[np.ndarray, np.ndarray]:
+    """The box around a tree: the union of its root's used child boxes."""
+    root, kids = tree.nodes[0], tree.children[0]
+    width = len(kids) // 2
+    used = (kids[:width] >= 0) | (kids[width:] > 0)
+    if isinstance(tree, WideBvh):
+        return root[:3, used].min(axis=1), root[3:, used].max(axis=1)
+    lo, hi = root[:, 0::2][:, used], root[:, 1::2][:, used]
+    return lo.min(axis=1), hi.max(axis=1)
+
+
+def join(trees: list) -> FlatBvh | WideBvh:
+    """Two trees of the same kind (or, wide, up to four) as one, under a new root whose children are their
+    roots; the second tree's leaf slots follow the first's."""
+    (flat, roots), wide = concatenate(trees), isinstance(trees[0], WideBvh)
+    if len(trees) > (4 if wide else 2):
+        raise ValueError(f"cannot join {len(trees)} trees under one root")
+    children = flat.children.copy()
+    width = children.shape[1] // 2
+    refs = children[:, :width]
+    refs[refs >= 0] += 1  # every node moves down one for the new root
+    boxes = [root_box(t) for t in trees]
+    if wide:
+        node = np.full((1, 6, 4), EMPTY_BOX, np.float32)
+        kids = np.array([[-1] * 4 + [0] * 4], np.int32)
+        for j, (lo, hi) in enumerate(boxes):
+            node[0, :3, j], node[0, 3:, j] = lo, hi
+            kids[0, j] = roots[j] + 1
+    else:
+        node = np.zeros((1, 3, 4), np.float32)
+        for j, (lo, hi) in enumerate(boxes):
+            node[0, :, 2 * j], node[0, :, 2 * j + 1] = lo, hi
+        kids = np.array([[roots[0] + 1, roots[1] + 1, 0, 0]], np.int32)
+    depth = flat.depth + 1
+    if not wide and depth > STACK_SIZE or wide and depth > STACK_SIZE // 2:
+        raise TreeTooDeep(f"the joined BVH is {depth} levels deep, more than the traversal's stack allows")
+    return type(flat)(np.concatenate([node, flat.nodes]), np.concatenate([kids, children]).astype(np.int32),
+                      flat.leaf_triangles, depth)
+
+
+def build_bvh_in_halves(points: wp.array, triangles: np.ndarray, builder: str | None, leaf_size: int | None,
+                        wide: bool) -> FlatBvh | WideBvh:
+    """A CPU mesh's BVH built as two halves at once, on two threads (Warp's builders release the GIL), then
+    joined under one root: the triangles split at the median of their centroids along the mesh's longest
+    axis, each half built by ``builder`` and laid out (and, if ``wide``, collapsed) on its own thread. Warp's
+    builders are single-threaded, so the builds take half as long on two cores (cuBQL on two sets of 800k
+    boxes: 0.84 s one after the other, 0.49 s at once); with the layout, collapse and the split itself, the
+    1.6 M-triangle mesh of million takes 0.36-0.47 s instead of 0.44-0.60. Fewer than two triangles are built
+    whole."""
+    if len(triangles) < 2:
+        tree = build_bvh(points, wp.array(triangles.reshape(-1), dtype=wp.int32, device=points.device), builder,
+                         leaf_size)
+        return collapse(tree) if wide else tree
+    v = points.numpy()
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    axis = int(np.argmax(hi - lo))
+    x = v[:, axis]
+    centre = x[triangles[:, 0]] + x[triangles[:, 1]] + x[triangles[:, 2]]
+    below = centre < np.partition(centre, len(centre) // 2)[len(centre) // 2]
+    if not 0 < np.count_nonzero(below) < len(below):  # all centroids alike: halves by index
+        below = np.arange(len(below)) < len(below) // 2
+    halves = [np.flatnonzero(below), np.flatnonzero(~below)]
+
+    def build(ids: np.ndarray):
+        part = wp.array(np.ascontiguousarray(triangles[ids]).reshape(-1), dtype=wp.int32, device=points.device)
+        tree = build_bvh(points, part, builder, leaf_size)
+        tree.leaf_triangles = ids[tree.leaf_triangles].astype(np.int32)  # the mesh's numbering
+        return collapse(tree) if wide else tree
+
+    with ThreadPoolExecutor(2) as pool:
+        return join(list(pool.map(build, halves)))

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .bvh import (CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_box_bvh, build_bvh, collapse, concatenate,
-                  leaf_points)
+from .bvh import (CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_box_bvh, build_bvh,
+                  build_bvh_in_halves, collapse, concatenate, leaf_points)
 from .camera import CameraParams, camera_params
-from .device import init_warp
+from .device import cpu_threads, init_warp
 from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
 from .integrator import Materials
@@ -95,6 +95,9 @@ def mesh_bvh(points: wp.array, indices: wp.array, wide: bool = False) -> FlatBvh
     device, n = str(points.device), indices.shape[0] // 3
     leaf = mesh_leaf_size(device, n)
     try:
+        if device == "cpu" and n > SMALL_MESH_TRIANGLES and cpu_threads() > 1:
+            return build_bvh_in_halves(points, indices.numpy().reshape(-1, 3), mesh_bvh_builder(device, n), leaf,
+                                       wide)
         tree = build_bvh(points, indices, mesh_bvh_builder(device, n), leaf)
         return collapse(tree) if wide else tree
     except TreeTooDeep:  # another builder went deeper than the stack: SAH stops splitting in time

@@ -9,10 +9,25 @@ repair becomes one message that names the object or material at fault (the engin
 from __future__ import annotations
 
 import dataclasses
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .device import cpu_threads
 from .scene import LIGHT_KINDS, Instances, Lights, Scene
+
+PARALLEL_TRIANGLES = 200_000
+"""From this many triangles on, the per-triangle checks run in chunks on every core (numpy releases the GIL
+in them): 0.12 s -> 0.06 s for the 1.6 M triangles of million on two cores."""
+
+
+def per_triangle(check, triangles: np.ndarray, *args) -> np.ndarray:
+    """``check(triangles, *args)``, a per-triangle array, computed in chunks on every core for a large mesh."""
+    threads = cpu_threads()
+    if len(triangles) < PARALLEL_TRIANGLES or threads < 2:
+        return check(triangles, *args)
+    with ThreadPoolExecutor(threads) as pool:
+        return np.concatenate(list(pool.map(lambda part: check(part, *args), np.array_split(triangles, threads))))
 
 
 def cross_length(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -33,6 +48,11 @@ def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def usable_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """:func:`usable_in_part` of every triangle, on every core for a large mesh."""
+    return per_triangle(usable_in_part, triangles, np.asarray(vertices, np.float32))
+
+
+def usable_in_part(triangles: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """Whether each triangle (of finite ``vertices``) has a normal the kernels can use: a nonzero area in
     float64, which repeated or collinear vertices lack even where float32 rounding gives them one, that float32
     can hold; and a nonzero, finite float32 cross product, since the kernels compute normals in float32.
@@ -42,7 +62,7 @@ def usable_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     exceeds 1e-5 |e1| |e2|, the exact area is positive as well (most triangles, and the float64 pass over a
     million of them took longer than the rest of the checks together).
     """
-    v = np.asarray(vertices, np.float32)
+    v = vertices
     p0 = v[triangles[:, 0]]
     e1, e2 = v[triangles[:, 1]] - p0, v[triangles[:, 2]] - p0
     with np.errstate(invalid="ignore", over="ignore"):
@@ -54,6 +74,13 @@ def usable_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
             area = triangle_areas(v, triangles[unsure])
             ok[unsure] = (area > 0.0) & (area.astype(np.float32) > 0)
     return ok
+
+
+def indexed_and_finite(triangles: np.ndarray, finite_vertex: np.ndarray) -> np.ndarray:
+    """Per triangle: whether its three indices are vertices, and whether those vertices are finite."""
+    in_range = np.all((triangles >= 0) & (triangles < len(finite_vertex)), axis=1)
+    finite = np.all(finite_vertex[np.where(in_range[:, None], triangles, 0)], axis=1)
+    return np.stack([in_range, finite], axis=1)
 
 
 def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
@@ -75,13 +102,13 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
     keep = np.ones(len(tri), bool)
 
     if len(tri):
-        in_range = np.all((tri >= 0) & (tri < len(v)), axis=1)
+        finite_vertex = np.all(np.isfinite(v), axis=1)
+        checks = per_triangle(indexed_and_finite, tri, finite_vertex)
+        in_range, finite_tri = checks[:, 0], checks[:, 1]
         if not in_range.all():
             warnings.append(f"{np.count_nonzero(~in_range)} triangles index missing vertices and were dropped")
         keep &= in_range
-        safe_tri = np.where(in_range[:, None], tri, 0)
-        finite_vertex = np.all(np.isfinite(v), axis=1)
-        finite_tri = np.all(finite_vertex[safe_tri], axis=1)
+        safe_tri = tri if in_range.all() else np.where(in_range[:, None], tri, 0)
         bad = keep & ~finite_tri
         if bad.any():
             warnings.append(
