@@ -322,6 +322,21 @@ class WideVisit:
 
 
 @wp.func
+def lane_min(a: wp.vec4, b: wp.vec4) -> wp.vec4:
+    """Per lane a < b ? a : b: one minps on x86. (wp.min is NaN-aware, a compare, an ordered-compare and two
+    blends per lane on the CPU; the slab test makes no NaN: 1/d is finite and boxes are.)"""
+    return wp.vec4(wp.where(a[0] < b[0], a[0], b[0]), wp.where(a[1] < b[1], a[1], b[1]),
+                   wp.where(a[2] < b[2], a[2], b[2]), wp.where(a[3] < b[3], a[3], b[3]))
+
+
+@wp.func
+def lane_max(a: wp.vec4, b: wp.vec4) -> wp.vec4:
+    """Per lane a > b ? a : b (maxps); see lane_min."""
+    return wp.vec4(wp.where(a[0] > b[0], a[0], b[0]), wp.where(a[1] > b[1], a[1], b[1]),
+                   wp.where(a[2] > b[2], a[2], b[2]), wp.where(a[3] > b[3], a[3], b[3]))
+
+
+@wp.func
 def visit_wide(b: NODE4, k: CHILDREN4, w: WideRay, t_max: float) -> WideVisit:
     """The four child boxes of a wide node slab-tested as vec4s within [0, t_max], and the children sorted by
     where the ray enters them (a five-comparison sorting network, branch-free)."""
@@ -331,9 +346,10 @@ def visit_wide(b: NODE4, k: CHILDREN4, w: WideRay, t_max: float) -> WideVisit:
     x1 = wp.cw_mul(b[3] - w.ox, w.ix)
     y1 = wp.cw_mul(b[4] - w.oy, w.iy)
     z1 = wp.cw_mul(b[5] - w.oz, w.iz)
-    enter = wp.max(wp.max(wp.min(x0, x1), wp.min(y0, y1)), wp.max(wp.min(z0, z1), wp.vec4(0.0)))
+    enter = lane_max(lane_max(lane_min(x0, x1), lane_min(y0, y1)), lane_max(lane_min(z0, z1), wp.vec4(0.0)))
     # The exit grows by 1 + 2 gamma(3), as in box_entry.
-    leave = wp.min(wp.min(wp.max(x0, x1), wp.max(y0, y1)), wp.min(wp.max(z0, z1), wp.vec4(t_max))) * 1.0000004
+    leave = lane_min(lane_min(lane_max(x0, x1), lane_max(y0, y1)), lane_min(lane_max(z0, z1), wp.vec4(t_max)))
+    leave = leave * 1.0000004
     d0 = wp.where(enter[0] <= leave[0], enter[0], MISS)
     d1 = wp.where(enter[1] <= leave[1], enter[1], MISS)
     d2 = wp.where(enter[2] <= leave[2], enter[2], MISS)
