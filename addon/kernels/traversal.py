@@ -393,6 +393,7 @@ def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit
     h.instance = -1
     stack = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
     stack_count = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    stack_enter = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.float32)
     depth = int(0)
     node = root
     count = int(0)
@@ -403,12 +404,15 @@ def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit
             # Each is written, and kept (the top moves up) only if the ray meets it.
             stack[depth] = v.r3
             stack_count[depth] = v.c3
+            stack_enter[depth] = v.d3
             depth += wp.where(v.d3 < MISS, 1, 0)
             stack[depth] = v.r2
             stack_count[depth] = v.c2
+            stack_enter[depth] = v.d2
             depth += wp.where(v.d2 < MISS, 1, 0)
             stack[depth] = v.r1
             stack_count[depth] = v.c1
+            stack_enter[depth] = v.d1
             depth += wp.where(v.d1 < MISS, 1, 0)
             if v.d0 < MISS:
                 node = v.r0
@@ -418,6 +422,9 @@ def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit
             h = intersect_leaf(bvh, -node - 1, count, r, h)
             if any_hit and h.found:
                 return h
+        # A stacked child the ray enters beyond the nearest hit found since is skipped.
+        while depth > 0 and stack_enter[depth - 1] > h.t:
+            depth -= 1
         if depth == 0:
             break
         depth -= 1
@@ -456,6 +463,7 @@ def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_
     h.instance = -1
     stack = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
     stack_count = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.int32)
+    stack_enter = wp.vector(length=WIDE_STACK_SIZE, dtype=wp.float32)
     depth = int(0)
     node = int(0)
     count = int(0)
@@ -464,12 +472,15 @@ def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_
             v = visit_wide(inst.top_nodes[node], inst.top_children[node], w, h.t)
             stack[depth] = v.r3
             stack_count[depth] = v.c3
+            stack_enter[depth] = v.d3
             depth += wp.where(v.d3 < MISS, 1, 0)
             stack[depth] = v.r2
             stack_count[depth] = v.c2
+            stack_enter[depth] = v.d2
             depth += wp.where(v.d2 < MISS, 1, 0)
             stack[depth] = v.r1
             stack_count[depth] = v.c1
+            stack_enter[depth] = v.d1
             depth += wp.where(v.d1 < MISS, 1, 0)
             if v.d0 < MISS:
                 node = v.r0
@@ -488,6 +499,8 @@ def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_
                     h.normal = wp.normalize(normal_matrix(m) @ qi.normal)
                     if any_hit:
                         return h
+        while depth > 0 and stack_enter[depth - 1] > h.t:
+            depth -= 1
         if depth == 0:
             break
         depth -= 1
