@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from addon.kernels import Camera, Scene
-from addon.kernels.scene import Lights
+from addon.kernels.scene import LIGHT_KINDS, Lights
 
 
 def uv_sphere(radius: float = 1.0, rings: int = 16, segments: int = 32, inward: bool = False):
@@ -190,3 +190,52 @@ def plane_under_light(light: str = "sphere", albedo: float = 0.5, size: int = 24
             e[facing] += lambert_irradiance(pts[facing], np.array([0, 0, 1.0]), light_tris[j:j + 1], le)
     expected = (albedo / np.pi) * e.reshape(size, PIXEL_POINTS, size, PIXEL_POINTS).mean(axis=(1, 3))
     return scene, expected
+
+
+def rect_lights(centres, axes_u, axes_v, radiance, flags: int = 6) -> Lights:
+    """Rectangle area lights (Lights rows) with centres, half-extent vectors u and v and radiance, each
+    emitting towards u x v (flags: hit by BSDF rays and lighting diffuse surfaces, not seen by the camera)."""
+    c, u, v = (np.asarray(a, np.float64).reshape(-1, 3) for a in (centres, axes_u, axes_v))
+    n = len(c)
+    normal = np.cross(u, v)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return Lights(kind=np.full(n, LIGHT_KINDS["AREA_RECT"], np.int32), flags=np.full(n, flags, np.int32),
+                  soft_falloff=np.zeros(n, np.int32), position=c.astype(np.float32),
+                  direction=normal.astype(np.float32), axis_u=u.astype(np.float32), axis_v=v.astype(np.float32),
+                  spot_rows=np.tile(np.eye(3), (n, 1, 1)).astype(np.float32),
+                  radiance=np.asarray(radiance, np.float32).reshape(n, 3), radius=np.zeros(n, np.float32),
+                  cos_half=np.ones(n, np.float32), one_minus_cos_half=np.zeros(n, np.float32),
+                  spot_smooth=np.zeros(n, np.float32),
+                  area=(4 * np.linalg.norm(np.cross(u, v), axis=1)).astype(np.float32),
+                  names=[f"Area.{i}" for i in range(n)])
+
+
+def rect_corners(centre, u, v) -> np.ndarray:
+    """The rectangle's two triangles (2, 3, 3), for Lambert's formula."""
+    c, u, v = (np.asarray(a, np.float64) for a in (centre, u, v))
+    q = [c - u - v, c + u - v, c + u + v, c - u + v]
+    return np.array([[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+
+
+def plane_under_rect_lights(albedo: float = 0.5, size: int = 24) -> tuple[Scene, np.ndarray]:
+    """The plane of ``plane_under_light`` under three rectangle lights, sampled in solid angle or (the far,
+    small one, below analytic_lights.MIN_RECT_SOLID_ANGLE) by area: a 1 x 0.6 m one low over the plane, a
+    2 x 2 m one tilted 30° about x, and a 4 cm square 30 m up; exact image ρ/π Σ E, E by Lambert's formula."""
+    t = np.radians(30.0)
+    centres = [(-1.0, -3.0, 0.5), (1.5, -2.0, 1.5), (0.5, -3.5, 30.0)]
+    axes_u = [(0.5, 0.0, 0.0), (1.0, 0.0, 0.0), (0.02, 0.0, 0.0)]
+    axes_v = [(0.0, -0.3, 0.0), (0.0, -np.cos(t), -np.sin(t)), (0.0, -0.02, 0.0)]
+    radiance = [(6.0, 4.0, 2.0), (1.0, 2.0, 3.0), (2.0e5, 2.0e5, 2.0e5)]
+    lights = rect_lights(centres, axes_u, axes_v, radiance)
+    assert np.all(lights.direction[:, 2] < 0), "every light faces the plane"
+    cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
+    scene = Scene(width=size, height=size, camera=cam,
+                  vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
+                  triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32), triangle_material=np.zeros(2, np.int32),
+                  material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
+    pts = plane_hits(cam, size).reshape(-1, 3).astype(np.float64)
+    e = np.zeros((len(pts), 3))
+    for c, u, v, le in zip(centres, axes_u, axes_v, radiance):
+        e += lambert_irradiance(pts, np.array([0, 0, 1.0]), rect_corners(c, u, v), 1.0)[:, None] * np.array(le)
+    k = PIXEL_POINTS
+    return scene, (albedo / np.pi) * e.reshape(size, k, size, k, 3).mean(axis=(1, 3))

@@ -9,7 +9,8 @@ import pytest
 
 from addon.kernels import Renderer, Scene, render_progressive
 from addon.kernels.features import SPLIT_MAX_LIGHTS, features_of
-from tests.analytic_scenes import furnace, look_at_camera, plane_under_light, plane_under_point_lights
+from tests.analytic_scenes import (furnace, look_at_camera, plane_under_light, plane_under_point_lights,
+                                   plane_under_rect_lights)
 from tests.stats import z_against_exact, z_critical, z_regions_against_exact
 
 
@@ -29,6 +30,25 @@ def test_emitter_over_a_plane(device, light):
           f"vs exact, max region |z| {max(np.abs(v).max() for v in z.values()):.2f} (threshold {crit:.2f})")
     assert not bad, f"{light}: {bad}; image mean {mean.mean():.5f} vs exact {expected.mean():.5f}"
     assert abs(mean.mean() / expected.mean() - 1) < 0.02
+
+
+def test_rectangle_lights_over_a_plane(device):
+    """Direct light from three rectangle lights, two sampled uniformly in solid angle (Ureña et al. 2013) and a
+    small far one by area, MIS-combined with the BSDF rays that hit them: against Lambert's exact formula, per
+    region of the image."""
+    scene, expected = plane_under_rect_lights()
+    with Renderer(scene, device=device, max_bounces=1, seed=3) as r:
+        render_progressive(r, samples=64)
+        mean, var = r.film.mean(), r.film.variance_of_mean()
+    assert np.all(np.isfinite(mean))
+    z = z_regions_against_exact(mean, var, expected)
+    crit = z_critical(len(z) * 3)
+    worst = max(np.abs(v).max() for v in z.values())
+    print(f"\nMEASURED rectangle lights over a plane on {device}: image "
+          f"{(mean.mean() / expected.mean() - 1) * 100:+.3f} % vs exact, max region |z| {worst:.2f} "
+          f"(threshold {crit:.2f})")
+    assert worst < crit, {k: v.round(2) for k, v in z.items()}
+    assert abs(mean.mean() / expected.mean() - 1) < 0.01
 
 
 @pytest.mark.parametrize("pattern", ["SOBOL_BURLEY", "RANDOM"])

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from addon.kernels.analytic_lights import AnalyticLight, intersect_light, pdf_light, sample_light, spherical_rect
 from addon.kernels.device import init_warp
 from addon.kernels.lights import build_light_selection, pdf_emissive_triangle, sample_triangle_light
 from addon.kernels.sampling import (
@@ -18,11 +19,13 @@ from addon.kernels.sampling import (
     sample_discrete_cdf,
 )
 from addon.kernels.validate import triangle_areas
+from addon.kernels.upload import analytic_structs
+from tests.analytic_scenes import rect_lights
 from tests.chi2 import chi2_test, direction_cells, integrate_pdf
 
 N_SAMPLES = 1_000_000
 RES_THETA, RES_PHI = 16, 33
-NUM_TESTS = 5  # the χ² tests in this file (three normals, lights, discrete), for the Šidák correction
+NUM_TESTS = 6  # the χ² tests in this file (three normals, triangles, a rectangle, discrete), for Šidák
 
 
 @wp.kernel
@@ -135,6 +138,50 @@ def test_emissive_triangle_sampling_matches_its_solid_angle_pdf(device):
     assert abs(expected.sum() / N_SAMPLES - 1) < 1e-3, "the solid-angle pdf does not integrate to 1"
     passed, p_value, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
     print(f"\nMEASURED χ² emissive triangles (solid angle) on {device}: {text}; pdf integrates to {expected.sum() / N_SAMPLES:.5f}")
+    assert passed, text
+
+
+@wp.kernel
+def draw_area_light(light: AnalyticLight, p: wp.vec3, seed: int, out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    rng = wp.rand_init(seed, i)
+    s = sample_light(light, p, wp.randf(rng), wp.randf(rng))
+    out[i] = wp.where(s.valid != 0, s.direction, wp.vec3(0.0))
+
+
+@wp.kernel
+def eval_area_light(light: AnalyticLight, p: wp.vec3, dirs: wp.array(dtype=wp.vec3), out: wp.array(dtype=float)):
+    i = wp.tid()
+    t = intersect_light(light, p, dirs[i], 1.0e30)
+    out[i] = wp.where(t > 0.0, pdf_light(light, p, dirs[i], t, 1.0), 0.0)
+
+
+@wp.kernel
+def rect_solid_angle(light: AnalyticLight, p: wp.vec3, out: wp.array(dtype=float)):
+    out[0] = spherical_rect(light, p).solid_angle
+
+
+def test_rectangle_light_sampling_matches_its_solid_angle_pdf(device):
+    """A large tilted rectangle light close to the point is sampled uniformly in its solid angle (Ureña et al.
+    2013), and pdf_light, which MIS uses for the BSDF rays that hit it, is that density. (A rectangle small
+    enough to be sampled by area fits in one cell of the grid; the exact plane of test_kernels_analytic checks
+    it.)"""
+    init_warp()
+    lights = rect_lights([(0.3, 1.2, 0.2)], [(1.0, 0.2, 0.0)], [(-0.08, 0.4, 0.7)], np.ones((1, 3)))
+    light = analytic_structs(lights, np.ones(1))[0]
+    p = wp.vec3(0.0, 0.0, 0.0)
+    assert np.dot(lights.direction[0], -lights.position[0]) > 0, "the light faces the point"
+    omega = wp.zeros(1, dtype=float, device=device)
+    wp.launch(rect_solid_angle, 1, inputs=[light, p, omega], device=device)
+    out = wp.empty(N_SAMPLES, dtype=wp.vec3, device=device)
+    wp.launch(draw_area_light, N_SAMPLES, inputs=[light, p, 11, out], device=device)
+    assert np.all(np.abs(np.linalg.norm(out.numpy(), axis=1) - 1) < 1e-4), "invalid samples"
+    expected = expected_counts(eval_area_light, [light, p], [], device)
+    passed, p_value, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
+    print(f"\nMEASURED χ² rectangle light (solid angle {omega.numpy()[0]:.3f} sr) on {device}: {text}; pdf integrates "
+          f"to {expected.sum() / N_SAMPLES:.5f}")
+    assert omega.numpy()[0] > 0.5, "sampled in solid angle"
+    assert abs(expected.sum() / N_SAMPLES - 1) < 2e-3, "the pdf does not integrate to 1"
     assert passed, text
 
 

@@ -224,6 +224,103 @@ def area_pdf(light: AnalyticLight, p: wp.vec3, q: wp.vec3) -> float:
     return dist2 / (light.area * cos_l)
 
 
+MIN_RECT_SOLID_ANGLE = wp.constant(1.0e-2)
+"""Below this solid angle (sr) a rectangle light is sampled by area instead: the solid angle is a sum of four
+angles less 2π, whose float32 rounding (about 1e-6) would bias the estimate beyond 0.01 %; a rectangle that
+small and far is sampled almost ideally by area anyway (its 1/r² and cosine vary little over it)."""
+
+
+@wp.struct
+class SphericalRect:
+    """A rectangle light as seen from a point o, for sampling it uniformly in solid angle (Ureña, Fajardo and
+    King, "An Area-Preserving Parametrization for Spherical Rectangles", EGSR 2013, as Cycles does): a frame
+    (x, y along the sides, z away from the rectangle's plane on o's side), the rectangle's extent in it
+    (x0..x1, y0..y1 at height z0 < 0), and the spherical rectangle's solid angle ``solid_angle`` with the
+    constants b0, b1, k of the parametrization. ``solid_angle`` is 0 where the rectangle cannot be sampled so
+    (too small, or sides not at right angles): then it is sampled by area."""
+    o: wp.vec3
+    x: wp.vec3
+    y: wp.vec3
+    z: wp.vec3
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    z0: float
+    b0: float
+    b1: float
+    k: float
+    solid_angle: float
+
+
+@wp.func
+def inner_angle(a: wp.vec3, b: wp.vec3) -> float:
+    """The angle between two great-circle edges with unit normals a and b: acos(-a . b)."""
+    return wp.acos(wp.clamp(-wp.dot(a, b), -1.0, 1.0))
+
+
+@wp.func
+def spherical_rect(light: AnalyticLight, o: wp.vec3) -> SphericalRect:
+    r = SphericalRect()
+    r.o = o
+    lu = wp.length(light.axis_u)
+    lv = wp.length(light.axis_v)
+    if lu <= 0.0 or lv <= 0.0:
+        return r
+    r.x = light.axis_u / lu
+    r.y = light.axis_v / lv
+    if wp.abs(wp.dot(r.x, r.y)) > 1.0e-4:  # a sheared rectangle is a parallelogram
+        return r
+    r.z = wp.normalize(wp.cross(r.x, r.y))
+    d = light.position - light.axis_u - light.axis_v - o  # from o to the corner
+    r.z0 = wp.dot(d, r.z)
+    if r.z0 > 0.0:
+        r.z = -r.z
+        r.z0 = -r.z0
+    r.x0 = wp.dot(d, r.x)
+    r.y0 = wp.dot(d, r.y)
+    r.x1 = r.x0 + 2.0 * lu
+    r.y1 = r.y0 + 2.0 * lv
+    # The unit normals of the four great-circle edges between the corners (x0|x1, y0|y1, z0) as seen from o:
+    # the normalized cross products of successive corners, which reduce to these (Ureña et al. 2013, eq. 5).
+    z0 = r.z0
+    n0 = wp.vec3(0.0, z0, -r.y0) / wp.sqrt(z0 * z0 + r.y0 * r.y0)
+    n1 = wp.vec3(-z0, 0.0, r.x1) / wp.sqrt(z0 * z0 + r.x1 * r.x1)
+    n2 = wp.vec3(0.0, -z0, r.y1) / wp.sqrt(z0 * z0 + r.y1 * r.y1)
+    n3 = wp.vec3(z0, 0.0, -r.x0) / wp.sqrt(z0 * z0 + r.x0 * r.x0)
+    g0 = inner_angle(n0, n1)
+    g1 = inner_angle(n1, n2)
+    g2 = inner_angle(n2, n3)
+    g3 = inner_angle(n3, n0)
+    r.b0 = n0[2]
+    r.b1 = n2[2]
+    r.k = TWO_PI - g2 - g3
+    solid_angle = g0 + g1 - r.k
+    if solid_angle >= MIN_RECT_SOLID_ANGLE and wp.isfinite(solid_angle):
+        r.solid_angle = solid_angle
+    return r
+
+
+@wp.func
+def sample_spherical_rect(r: SphericalRect, u1: float, u2: float) -> wp.vec3:
+    """The point of the rectangle in the direction drawn uniformly from its solid angle by (u1, u2) (Ureña et
+    al. 2013, section 3): u1 picks the x of the point by the solid angle left of it, u2 its y along the
+    great circle through x."""
+    au = u1 * r.solid_angle + r.k
+    sin_au = wp.sin(au)
+    fu = (wp.cos(au) * r.b0 - r.b1) / wp.where(wp.abs(sin_au) > 1.0e-12, sin_au, 1.0e-12)
+    cu = wp.clamp(wp.where(fu > 0.0, 1.0, -1.0) / wp.sqrt(fu * fu + r.b0 * r.b0), -1.0, 1.0)
+    xu = wp.clamp(-(cu * r.z0) / wp.max(wp.sqrt(1.0 - cu * cu), 1.0e-12), r.x0, r.x1)
+    dist = wp.sqrt(xu * xu + r.z0 * r.z0)
+    h0 = r.y0 / wp.sqrt(dist * dist + r.y0 * r.y0)
+    h1 = r.y1 / wp.sqrt(dist * dist + r.y1 * r.y1)
+    hv = h0 + u2 * (h1 - h0)
+    yv = r.y1
+    if hv * hv < 1.0 - 1.0e-6:
+        yv = wp.clamp(hv * dist / wp.sqrt(1.0 - hv * hv), r.y0, r.y1)
+    return r.o + xu * r.x + yv * r.y + r.z0 * r.z
+
+
 @wp.func
 def intersect_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t_max: float) -> float:
     """Where a ray meets a light with extent (never the sun: see ``sun_pickup``), else -1."""
@@ -253,6 +350,10 @@ def pdf_light(light: AnalyticLight, o: wp.vec3, d: wp.vec3, t: float, pmf: float
                 pdf = pdf_uniform_cone(omc)
     elif light.kind == AREA_RECT or light.kind == AREA_ELLIPSE:
         pdf = area_pdf(light, o, q)
+        if light.kind == AREA_RECT and pdf > 0.0:
+            solid_angle = spherical_rect(light, o).solid_angle
+            if solid_angle > 0.0:
+                pdf = 1.0 / solid_angle
     return pdf * pmf
 
 
@@ -319,14 +420,22 @@ def sample_light(light: AnalyticLight, p: wp.vec3, u1: float, u2: float) -> Ligh
         # Area: is p on the emitting side?
         if wp.dot(p - light.position, light.direction) <= 0.0:
             return s
+        rect_solid_angle = float(0.0)
         if light.kind == AREA_RECT:
-            q = light.position + (2.0 * u1 - 1.0) * light.axis_u + (2.0 * u2 - 1.0) * light.axis_v
+            rect = spherical_rect(light, p)
+            rect_solid_angle = rect.solid_angle
+            if rect_solid_angle > 0.0:
+                q = sample_spherical_rect(rect, u1, u2)
+            else:
+                q = light.position + (2.0 * u1 - 1.0) * light.axis_u + (2.0 * u2 - 1.0) * light.axis_v
         else:
             r = wp.sqrt(u1)
             phi = TWO_PI * u2
             q = light.position + (r * wp.cos(phi)) * light.axis_u + (r * wp.sin(phi)) * light.axis_v
         n = light.direction
         s.pdf = area_pdf(light, p, q)
+        if rect_solid_angle > 0.0 and s.pdf > 0.0:
+            s.pdf = 1.0 / rect_solid_angle
     to_l = q - p
     dist = wp.length(to_l)
     if dist <= 0.0 or s.pdf <= 0.0:
