@@ -14,6 +14,7 @@ from addon.kernels.device import init_warp
 from addon.kernels.traversal import Geometry, bvh_query
 from addon.kernels.upload import upload_triangle_bvh
 from addon.kernels.bvh import build_bvh, build_bvh_in_halves, collapse
+from addon.kernels.sah import build_sah
 
 
 @wp.kernel
@@ -43,6 +44,10 @@ def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
     if builder == "halves":
         tree = build_bvh_in_halves(points, t, "sah", leaf_size, wide)
+    elif builder == "numpy_sah":  # our own (sah.py), for the CPU's mid-sized meshes
+        corners = v[t]
+        tree = build_sah(corners.min(axis=1), corners.max(axis=1))
+        tree = collapse(tree) if wide else tree
     else:
         tree = build_bvh(points, indices, builder, leaf_size)
         tree = collapse(tree) if wide else tree
@@ -110,7 +115,9 @@ def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
 
 
 def builders_for(device: str) -> list[str | None]:
-    return [None, "sah", "median", "cubql", "halves"] if device == "cpu" else [None, "lbvh", "sah", "cubql"]
+    if device == "cpu":
+        return [None, "sah", "median", "cubql", "halves", "numpy_sah"]
+    return [None, "lbvh", "sah", "cubql"]
 
 
 @pytest.mark.parametrize("shape", ["geometric_series", "stacked", "one_triangle"])

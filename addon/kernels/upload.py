@@ -10,6 +10,7 @@ import warp as wp
 from .bvh import (CHILDREN4, NODE, NODE4, FlatBvh, TreeTooDeep, WideBvh, build_box_bvh, build_bvh,
                   build_bvh_in_halves, collapse, concatenate, leaf_points)
 from .camera import CameraParams, camera_params
+from .sah import build_sah
 from .device import cpu_threads, init_warp
 from .analytic_lights import AnalyticLight
 from .features import hittable_with_extent, meetable_suns, splits_lights
@@ -74,6 +75,14 @@ the CPU (instanced, 2,500 instances, 160², 48 spp, two runs each): leaves of 1 
 0.99 M samples/s, since each instance's own box is then tested in its parent node."""
 
 
+OWN_SAH_TRIANGLES = (1_000, 20_000)
+"""CPU meshes of more than the first and at most the second count of triangles get our own binned-SAH tree
+(sah.build_sah) instead of Warp's. Measured (one CPU thread, diffuse rays, wide trees, same hits): our tree
+traces many_lights' 8,164 triangles at 8.3-9.0 against 6.3-6.7 M rays/s, the instanced 4,970-triangle sphere at
+2.0-2.1 against 1.85-1.9, wavy grids of 968 to 9,800 triangles 4-6 % faster, but the Cornell box's 42 11 %
+slower; it builds in about 10 µs per triangle (0.07 s at 10k, 1.1 s at 100k, where Warp's takes 0.05 s)."""
+
+
 def mesh_bvh_builder(device: str, num_triangles: int) -> str | None:
     kind = "cuda" if str(device).startswith("cuda") else "cpu"
     return (MESH_BVH_BUILDER if num_triangles <= SMALL_MESH_TRIANGLES else LARGE_MESH_BVH_BUILDER)[kind]
@@ -94,6 +103,10 @@ def mesh_bvh(points: wp.array, indices: wp.array, wide: bool = False) -> FlatBvh
     (``wide``) collapsed to a BVH4."""
     device, n = str(points.device), indices.shape[0] // 3
     leaf = mesh_leaf_size(device, n)
+    if device == "cpu" and OWN_SAH_TRIANGLES[0] < n <= OWN_SAH_TRIANGLES[1]:
+        corners = points.numpy()[indices.numpy().reshape(-1, 3)]
+        tree = build_sah(corners.min(axis=1), corners.max(axis=1))
+        return collapse(tree) if wide else tree
     try:
         if device == "cpu" and n > SMALL_MESH_TRIANGLES and cpu_threads() > 1:
             return build_bvh_in_halves(points, indices.numpy().reshape(-1, 3), mesh_bvh_builder(device, n), leaf,
