@@ -11,13 +11,15 @@ from addon.kernels.features import Features
 from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch
 from benchmarks.cuda_resources import kernel_resources, resident_warps
 
-# Two kernels that between them switch on every feature (depth of field and orthographic exclude each other;
-# the wide BVH, the CPU's, is compiled for CUDA too, so that it can be measured there).
+# Kernels that between them switch on every feature (depth of field and orthographic exclude each other; the
+# wide BVH, the CPU's, is compiled for CUDA too, with and without instances, so that it can be measured there).
 FEATURE_SETS = {
     "lens_instances_power": Features(dof=True, transparent=True, smooth_normals=True, analytic_lights=True,
                                      hittable_lights=True, suns=True, instances=True),
     "ortho_tree_split_random": Features(ortho=True, analytic_lights=True, hittable_lights=True, tree_lights=True,
                                         split_lights=True, random_pattern=True, wide_bvh=True),
+    "instances_wide": Features(smooth_normals=True, analytic_lights=True, hittable_lights=True, instances=True,
+                               wide_bvh=True),
 }
 
 
