@@ -456,7 +456,9 @@ def bvh_query(bvh: TriangleBvh, root: int, o: wp.vec3, d: wp.vec3, t_max: float,
 def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_hit: bool) -> SurfaceHit:
     """The nearest instanced triangle along o + t d, t in [0, t_max) (t in units of |d|), or with ``any_hit`` the
     first one found: a walk of the wide top-level tree (nearest instance boxes first, each bounded by the best
-    t so far), and at each instance met a wide walk of its mesh's tree in object space."""
+    t so far), and at each instance met a wide walk of its mesh's tree in object space. The walk is
+    wide_query's but for its leaves (instances instead of triangles): Warp functions cannot recurse or take a
+    function to call at the leaves, and a stack passed to a helper would be copied (Warp passes by value)."""
     w = wide_ray(shear_ray(o, d))
     h = SurfaceHit()
     h.t = t_max
