@@ -48,10 +48,17 @@ from .sampling import (
 
 # Russian roulette starts once this many bounces are done, so that short paths, which carry most of the
 # image, never pay its variance (Cycles also waits a few bounces). A path survives with probability
-# min(max throughput component, 1), as in Cycles: since albedo <= 1 the reweighted throughput stays <= 1, and
-# no cap below 1 is applied, which would make the variance infinite for albedo near 1 (a cap q < ρ lets the
-# reweighted throughput grow as (ρ/q)^k while paths survive as q^k).
-RR_START_BOUNCE = wp.constant(3)
+# q = min(sqrt(m), 1), m its throughput's largest component, as Cycles does ("terminate a bit later on
+# average"): the reweighted throughput's largest component is then sqrt(m) <= 1 (albedo <= 1), so it stays
+# bounded, where a cap on q below 1 would make the variance infinite for albedo near 1 (q < ρ lets the
+# reweighted throughput grow as (ρ/q)^k while paths survive as q^k). Measured (efficiency 1 / (relMSE x s)
+# against the bench references, 4 seeds, CPU, renders of the bench .npz scenes): q = m from bounce 3
+# (before) / q = sqrt(m) from bounce 3 / 4 / 5: cornell 1174 / 1392 / 1500 / 1479, sun_room 131 / 149 / 152 /
+# 153, many_lights 270 / 280 / 275, instanced 1885 / 1906 / 1964 (benchmarks/roulette.py): killing paths
+# early costs more variance than their remaining bounces cost time in these closed and half-closed scenes.
+RR_START_BOUNCE = wp.constant(4)
+RR_SQRT = wp.constant(True)
+"""Survival probability sqrt(m) (True) or m (False, for benchmarks/roulette.py)."""
 
 # Blocks of four sample dimensions (qmc.sobol_block): the camera's, then per bounce b one for next-event
 # estimation (light point u, v first, as Sobol's best pair; light choice; Russian roulette) and one for the
@@ -415,7 +422,8 @@ def trace_kernel(features: Features, launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
                 throughput = wp.cw_mul(throughput, rho)
 
                 if bounce + 1 >= RR_START_BOUNCE:
-                    survive = wp.min(max_component(throughput), 1.0)
+                    m = max_component(throughput)
+                    survive = wp.min(wp.where(wp.static(RR_SQRT), wp.sqrt(m), m), 1.0)
                     if u_nee[3] >= survive:
                         break
                     throughput = throughput / survive
