@@ -99,23 +99,29 @@ def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
 
 
 def mesh_bvh(points: wp.array, indices: wp.array, wide: bool = False) -> FlatBvh | WideBvh:
-    """A mesh's BVH (Warp's ``MESH_BVH_BUILDER``, leaves of ``mesh_leaf_size``), laid out by bvh.py, binary or
-    (``wide``) collapsed to a BVH4."""
+    """A mesh's BVH, laid out by bvh.py, binary or (``wide``) collapsed to a BVH4: on the CPU our own SAH tree
+    for ``OWN_SAH_TRIANGLES``, and large meshes built in two halves at once; otherwise Warp's
+    ``mesh_bvh_builder`` with leaves of ``mesh_leaf_size``."""
     device, n = str(points.device), indices.shape[0] // 3
     leaf = mesh_leaf_size(device, n)
     if device == "cpu" and OWN_SAH_TRIANGLES[0] < n <= OWN_SAH_TRIANGLES[1]:
         corners = points.numpy()[indices.numpy().reshape(-1, 3)]
         tree = build_sah(corners.min(axis=1), corners.max(axis=1))
-        return collapse(tree) if wide else tree
-    try:
-        if device == "cpu" and n > SMALL_MESH_TRIANGLES and cpu_threads() > 1:
+    elif device == "cpu" and n > SMALL_MESH_TRIANGLES and cpu_threads() > 1:
+        try:
             return build_bvh_in_halves(points, indices.numpy().reshape(-1, 3), mesh_bvh_builder(device, n), leaf,
                                        wide)
-        tree = build_bvh(points, indices, mesh_bvh_builder(device, n), leaf)
+        except TreeTooDeep:  # cuBQL went deeper than the stack: SAH stops splitting in time
+            tree = build_bvh(points, indices, "sah", leaf)
+    else:
+        try:
+            tree = build_bvh(points, indices, mesh_bvh_builder(device, n), leaf)
+        except TreeTooDeep:
+            tree = build_bvh(points, indices, "sah", leaf)
+    try:
         return collapse(tree) if wide else tree
-    except TreeTooDeep:  # another builder went deeper than the stack: SAH stops splitting in time
-        tree = build_bvh(points, indices, "sah", leaf)
-        return collapse(tree) if wide else tree
+    except TreeTooDeep:  # never for SAH trees (at most 32 levels); kept for a builder that goes deeper
+        return collapse(build_bvh(points, indices, "sah", leaf))
 
 
 def upload_triangle_bvh(tree: FlatBvh | WideBvh, points: wp.array, device: str,
