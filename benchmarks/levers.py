@@ -81,9 +81,11 @@ def lever(name: str, on: bool):
 
 
 def measure(scene, bounces: int, ref: np.ndarray, spp: int, pattern: str, budget: float | None,
-            adaptive: bool) -> dict:
+            adaptive: bool, seeds: int = 3) -> dict:
+    """relMSE against ``ref``, seconds after the first pass and efficiency, averaged over ``seeds`` renders on the
+    CPU (``spp`` samples, or ``budget`` seconds of progressive rendering)."""
     errs, secs, samples = [], [], []
-    for seed in range(3):
+    for seed in range(seeds):
         with Renderer(scene, device="cpu", max_bounces=bounces, seed=seed, pattern=pattern) as r:
             r.add_samples(1)  # kernel loaded, first pass done
             t = time.perf_counter()

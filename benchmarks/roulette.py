@@ -16,9 +16,6 @@ import argparse
 import os
 import subprocess
 import sys
-import time
-
-import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
@@ -28,25 +25,16 @@ def measure(path: str, rule: str, spp: int) -> str:
     import warp as wp
 
     import addon.kernels.integrator as integrator
-    from addon.kernels import Renderer, Scene
+    from addon.kernels import Scene
     from benchmarks.exr import read_rgb
-    from benchmarks.metrics import rel_mse
+    from benchmarks.levers import measure as measure_renders
 
     integrator.RR_SQRT = wp.constant(rule.startswith("sqrt"))
     integrator.RR_START_BOUNCE = wp.constant(int(rule.lstrip("sqrtm")))
     name = os.path.splitext(os.path.basename(path))[0]
-    scene = Scene.load_npz(path)
     ref = read_rgb(os.path.join(ROOT, "benchmarks", "results", f"ref_{name}.exr"))
-    errs, secs = [], []
-    for seed in range(4):
-        with Renderer(scene, device="cpu", max_bounces=8, seed=seed) as r:
-            r.add_samples(1)
-            t = time.perf_counter()
-            r.add_samples(spp - 1)
-            secs.append(time.perf_counter() - t)
-            errs.append(rel_mse(r.film.mean()[::-1, :, :3], ref))
-    e, t = float(np.mean(errs)), float(np.mean(secs))
-    return f"{name} {rule}: relMSE {e:.4g} in {t:.3f} s, efficiency {1 / (e * t):.1f}"
+    r = measure_renders(Scene.load_npz(path), 8, ref, spp, "SOBOL_BURLEY", None, adaptive=False, seeds=4)
+    return f"{name} {rule}: relMSE {r['rel_mse']:.4g} in {r['seconds']:.3f} s, efficiency {r['efficiency']:.1f}"
 
 
 def main(argv=None) -> None:

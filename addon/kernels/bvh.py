@@ -351,30 +351,24 @@ def root_box(tree: FlatBvh | WideBvh) -> tuple[np.ndarray, np.ndarray]:
     return lo.min(axis=1), hi.max(axis=1)
 
 
-def join(trees: list) -> FlatBvh | WideBvh:
-    """Two trees of the same kind (or, wide, up to four) as one, under a new root whose children are their
-    roots; the second tree's leaf slots follow the first's."""
-    (flat, roots), wide = concatenate(trees), isinstance(trees[0], WideBvh)
-    if len(trees) > (4 if wide else 2):
-        raise ValueError(f"cannot join {len(trees)} trees under one root")
+def join(first: FlatBvh | WideBvh, second: FlatBvh | WideBvh) -> FlatBvh | WideBvh:
+    """Two trees of the same kind as one, under a new root whose two children are their roots; the second
+    tree's leaf slots follow the first's."""
+    flat, roots = concatenate([first, second])
+    wide = isinstance(first, WideBvh)
     children = flat.children.copy()
-    width = children.shape[1] // 2
-    refs = children[:, :width]
+    refs = children[:, :children.shape[1] // 2]
     refs[refs >= 0] += 1  # every node moves down one for the new root
-    boxes = [root_box(t) for t in trees]
+    (lo0, hi0), (lo1, hi1) = root_box(first), root_box(second)
     if wide:
         node = np.full((1, 6, 4), EMPTY_BOX, np.float32)
-        kids = np.array([[-1] * 4 + [0] * 4], np.int32)
-        for j, (lo, hi) in enumerate(boxes):
-            node[0, :3, j], node[0, 3:, j] = lo, hi
-            kids[0, j] = roots[j] + 1
+        node[0, :3, 0], node[0, 3:, 0], node[0, :3, 1], node[0, 3:, 1] = lo0, hi0, lo1, hi1
+        kids = np.array([[roots[0] + 1, roots[1] + 1, -1, -1, 0, 0, 0, 0]], np.int32)
     else:
-        node = np.zeros((1, 3, 4), np.float32)
-        for j, (lo, hi) in enumerate(boxes):
-            node[0, :, 2 * j], node[0, :, 2 * j + 1] = lo, hi
+        node = np.stack([lo0, hi0, lo1, hi1], axis=1)[None].astype(np.float32)
         kids = np.array([[roots[0] + 1, roots[1] + 1, 0, 0]], np.int32)
     depth = flat.depth + 1
-    if not wide and depth > STACK_SIZE or wide and depth > STACK_SIZE // 2:
+    if depth > (STACK_SIZE // 2 if wide else STACK_SIZE):
         raise TreeTooDeep(f"the joined BVH is {depth} levels deep, more than the traversal's stack allows")
     return type(flat)(np.concatenate([node, flat.nodes]), np.concatenate([kids, children]).astype(np.int32),
                       flat.leaf_triangles, depth)
@@ -410,4 +404,4 @@ def build_bvh_in_halves(points: wp.array, triangles: np.ndarray, builder: str | 
         return collapse(tree) if wide else tree
 
     with ThreadPoolExecutor(2) as pool:
-        return join(list(pool.map(build, halves)))
+        return join(*pool.map(build, halves))

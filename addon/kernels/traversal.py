@@ -115,12 +115,18 @@ class ShearedRay:
 
 
 @wp.func
+def inverse_direction(d: wp.vec3) -> wp.vec3:
+    """1/d for the slab tests. A zero component would give 0 * inf = NaN there; a tiny one gives +-inf, as in
+    Warp."""
+    return wp.vec3(1.0 / wp.where(d[0] == 0.0, 1.0e-20, d[0]), 1.0 / wp.where(d[1] == 0.0, 1.0e-20, d[1]),
+                   1.0 / wp.where(d[2] == 0.0, 1.0e-20, d[2]))
+
+
+@wp.func
 def shear_ray(o: wp.vec3, d: wp.vec3) -> ShearedRay:
     r = ShearedRay()
     r.o = o
-    # A zero component would give 0 * inf = NaN in the slab test; a tiny one gives +-inf, as in Warp.
-    r.inv_d = wp.vec3(1.0 / wp.where(d[0] == 0.0, 1.0e-20, d[0]), 1.0 / wp.where(d[1] == 0.0, 1.0e-20, d[1]),
-                      1.0 / wp.where(d[2] == 0.0, 1.0e-20, d[2]))
+    r.inv_d = inverse_direction(d)
     a = wp.vec3(wp.abs(d[0]), wp.abs(d[1]), wp.abs(d[2]))
     kz = int(0)
     if a[1] > a[0]:
@@ -292,14 +298,14 @@ class WideRay:
 
 
 @wp.func
-def wide_ray(r: ShearedRay) -> WideRay:
+def wide_ray(o: wp.vec3, inv_d: wp.vec3) -> WideRay:
     w = WideRay()
-    w.ox = wp.vec4(r.o[0])
-    w.oy = wp.vec4(r.o[1])
-    w.oz = wp.vec4(r.o[2])
-    w.ix = wp.vec4(r.inv_d[0])
-    w.iy = wp.vec4(r.inv_d[1])
-    w.iz = wp.vec4(r.inv_d[2])
+    w.ox = wp.vec4(o[0])
+    w.oy = wp.vec4(o[1])
+    w.oz = wp.vec4(o[2])
+    w.ix = wp.vec4(inv_d[0])
+    w.iy = wp.vec4(inv_d[1])
+    w.iz = wp.vec4(inv_d[2])
     return w
 
 
@@ -397,7 +403,7 @@ def wide_query(bvh: TriangleBvh, root: int, r: ShearedRay, t_max: float, any_hit
     depth = int(0)
     node = root
     count = int(0)
-    w = wide_ray(r)
+    w = wide_ray(r.o, r.inv_d)
     while True:
         if node >= 0:
             v = visit_wide(bvh.wide_nodes[node], bvh.wide_children[node], w, h.t)
@@ -459,7 +465,7 @@ def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_
     t so far), and at each instance met a wide walk of its mesh's tree in object space. The walk is
     wide_query's but for its leaves (instances instead of triangles): Warp functions cannot recurse or take a
     function to call at the leaves, and a stack passed to a helper would be copied (Warp passes by value)."""
-    w = wide_ray(shear_ray(o, d))
+    w = wide_ray(o, inverse_direction(d))  # boxes only: no triangle-test constants
     h = SurfaceHit()
     h.t = t_max
     h.instance = -1

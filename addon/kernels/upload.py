@@ -118,10 +118,8 @@ def mesh_bvh(points: wp.array, indices: wp.array, wide: bool = False) -> FlatBvh
             tree = build_bvh(points, indices, mesh_bvh_builder(device, n), leaf)
         except TreeTooDeep:
             tree = build_bvh(points, indices, "sah", leaf)
-    try:
-        return collapse(tree) if wide else tree
-    except TreeTooDeep:  # never for SAH trees (at most 32 levels); kept for a builder that goes deeper
-        return collapse(build_bvh(points, indices, "sah", leaf))
+    # Every tree here fits the binary stack, so its collapse fits the wide one.
+    return collapse(tree) if wide else tree
 
 
 def upload_triangle_bvh(tree: FlatBvh | WideBvh, points: wp.array, device: str,
