@@ -20,8 +20,8 @@ What maps to what (warptrace's conventions are in addon/kernels/scene.py and ana
   filter where warptrace importance-samples it: same expectation, different noise. A render region becomes
   the film's crop window. Transparent film raises NotImplementedError.
 - Materials: one Mitsuba ``mesh`` per material, ``twosided`` ``diffuse`` (warptrace's Lambertian is
-  two-sided), flat unless the scene has corner normals (then the triangles are unshared and the normals
-  become vertex normals).
+  two-sided), with the scene's vertex normals where it has them (a material's flat triangles, whose vertex
+  normals are zero, become a flat mesh of their own).
 - Mesh emission: warptrace's is *two-sided*; Mitsuba's ``area`` emitter is one-sided (it emits on the side
   of the face normal). By default (in JIT variants) a small Python emitter here emits the same radiance from
   both sides, which matches warptrace exactly. ``emission_side='camera'`` uses Mitsuba's ``area`` instead,
@@ -308,14 +308,18 @@ def _mesh(name: str, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarra
     return mesh
 
 
-def _compact(vertices: np.ndarray, triangles: np.ndarray, corner_normals: np.ndarray | None):
-    """Vertices, faces and vertex normals of a triangle subset: shared vertices when flat, one vertex per corner
-    when the triangles carry corner normals (Mitsuba's normals are per vertex)."""
-    if corner_normals is not None:
-        return (vertices[triangles].reshape(-1, 3), np.arange(3 * len(triangles)).reshape(-1, 3),
-                corner_normals.reshape(-1, 3))
-    used, faces = np.unique(triangles, return_inverse=True)
-    return vertices[used], faces.reshape(-1, 3), None
+def _compact(vertices: np.ndarray, triangles: np.ndarray, vertex_normals: np.ndarray | None) -> list:
+    """Vertices, faces and vertex normals (or None: flat) of a triangle subset, each part with only the vertices
+    it uses: the triangles whose vertex normals are all zero (flat, as warptrace reads them) and the others."""
+    smooth = (np.ones(len(triangles), bool) if vertex_normals is None
+              else np.any(vertex_normals[triangles].reshape(len(triangles), -1) != 0, axis=1))
+    parts = []
+    for sel, with_normals in ((~smooth, False), (smooth, vertex_normals is not None)):
+        if not sel.any():
+            continue
+        used, faces = np.unique(triangles[sel], return_inverse=True)
+        parts.append((vertices[used], faces.reshape(-1, 3), vertex_normals[used] if with_normals else None))
+    return parts
 
 
 def _face_camera(vertices: np.ndarray, triangles: np.ndarray, eye: np.ndarray) -> np.ndarray:
@@ -349,20 +353,22 @@ def _surfaces(scene: Scene, bsdfs: _Bsdfs, emission_side: str) -> dict:
         sel = np.flatnonzero(scene.triangle_material == m)
         tris = scene.triangles[sel]
         emission = scene.material_emission[m]
-        emitter = None
-        if np.any(emission > 0):
+        emits = bool(np.any(emission > 0))
+        if emits and emission_side not in ("stored", "two-sided", "camera"):
+            raise ValueError(f"emission_side must be 'two-sided', 'camera' or 'stored', not {emission_side!r}")
+        if emits and emission_side == "camera":
+            tris = _face_camera(scene.vertices, tris, eye)
+
+        def emitter():  # one per mesh: a Mitsuba emitter belongs to one shape
+            if not emits:
+                return None
             if emission_side == "two-sided":
-                emitter = _emitter_classes()[0](emission)
-            else:
-                emitter = mi.load_dict({"type": "area", "radiance": _rgb(emission)})
-            if emission_side == "camera":
-                tris = _face_camera(scene.vertices, tris, eye)
-            elif emission_side not in ("stored", "two-sided"):
-                raise ValueError(f"emission_side must be 'two-sided', 'camera' or 'stored', not {emission_side!r}")
-        normals = None if scene.corner_normals is None else scene.corner_normals[sel]
-        v, f, n = _compact(scene.vertices, tris, normals)
+                return _emitter_classes()[0](emission)
+            return mi.load_dict({"type": "area", "radiance": _rgb(emission)})
+
         name = scene.material_names[m] if m < len(scene.material_names) else f"material_{m}"
-        out[f"mesh_{m}"] = _mesh(name, v, f, n, bsdfs[int(m)], emitter)
+        for k, (v, f, n) in enumerate(_compact(scene.vertices, tris, scene.vertex_normals)):
+            out[f"mesh_{m}_{k}"] = _mesh(f"{name}_{k}", v, f, n, bsdfs[int(m)], emitter())
     return out
 
 
@@ -386,9 +392,9 @@ def _instances(scene: Scene, bsdfs: _Bsdfs) -> dict:
             tris = inst.triangles[t0:t1]
             for m in np.unique(materials):
                 sel = np.flatnonzero(materials == m)
-                normals = None if inst.corner_normals is None else inst.corner_normals[t0:t1][sel]
-                v, f, n = _compact(inst.vertices[v0:v1], tris[sel], normals)
-                group[f"mesh_{m}"] = _mesh(f"instance_mesh_{k}_{m}", v, f, n, bsdfs[int(m)])
+                normals = None if inst.vertex_normals is None else inst.vertex_normals[v0:v1]
+                for j, (v, f, n) in enumerate(_compact(inst.vertices[v0:v1], tris[sel], normals)):
+                    group[f"mesh_{m}_{j}"] = _mesh(f"instance_mesh_{k}_{m}_{j}", v, f, n, bsdfs[int(m)])
             groups[key] = f"shapegroup_{len(groups)}"
             out[groups[key]] = group
         out[f"instance_{i}"] = {"type": "instance", "shapegroup": {"type": "ref", "id": groups[key]},

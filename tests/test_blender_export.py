@@ -104,11 +104,13 @@ def test_no_camera_is_a_clear_error(bpy_addon):
 @pytest.mark.parametrize("shape", ["icosphere", "monkey_sharp", "cube_flat"])
 def test_mesh_arrays_read_what_loop_triangles_hold(bpy_addon, shape):
     """compat.mesh_arrays' fast paths (all-triangle faces read as ``.corner_vert``, per-vertex normals read
-    per vertex) give exactly the triangles and corner normals that Blender's ``loop_triangles`` and
-    ``corner_normals`` give, item by item: an all-triangle smooth mesh, a mixed one with a sharp edge, a flat
-    cube."""
+    per vertex) give exactly the triangles that Blender's ``loop_triangles`` give, and the exported per-vertex
+    normals (corners split where their normals differ) exactly its ``corner_normals``, item by item: an
+    all-triangle smooth mesh (no vertex split), a mixed one with a sharp edge (some split), a flat cube (no
+    normals)."""
     bpy = bpy_addon
     from addon.engine import compat
+    from addon.engine.export.meshes import read_local_mesh
     from blend_scenes import builders
 
     builders.empty_scene(8, 8)
@@ -120,10 +122,12 @@ def test_mesh_arrays_read_what_loop_triangles_hold(bpy_addon, shape):
         bpy.ops.object.shade_smooth()
         me = bpy.context.object.data
         sharp = me.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
-        sharp.data[0].value = True
+        for k in range(0, len(me.edges), 40):  # a few sharp edges, inner ones among them
+            sharp.data[k].value = True
     else:
         bpy.ops.mesh.primitive_cube_add()
     ob = bpy.context.object.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    local = read_local_mesh(ob)
     me = ob.to_mesh()
     try:
         verts, tris, slots, normals = compat.mesh_arrays(me)
@@ -131,15 +135,22 @@ def test_mesh_arrays_read_what_loop_triangles_hold(bpy_addon, shape):
         expected = np.empty(len(lt) * 3, np.int32)
         lt.foreach_get("vertices", expected)
         assert np.array_equal(tris.reshape(-1), expected)
+        # the exported mesh has the same corners where Blender has them
+        assert np.array_equal(local.vertices[local.triangles].reshape(-1, 3), verts[expected])
         if shape == "cube_flat":
-            assert normals is None
+            assert normals is None and local.normals is None
         else:
             corners = np.empty(len(lt) * 3, np.int32)
             lt.foreach_get("loops", corners)
             cn = np.empty(len(me.loops) * 3, np.float32)
             me.corner_normals.foreach_get("vector", cn)
-            assert np.abs(normals.reshape(-1, 3) - cn.reshape(-1, 3)[corners]).max() < 1e-6
+            exported = local.normals[local.triangles].reshape(-1, 3)
+            assert np.abs(exported - cn.reshape(-1, 3)[corners]).max() < 1e-5
+            split = len(local.vertices) - len(verts)
             if shape == "monkey_sharp":
                 assert me.normals_domain == "CORNER"
+                assert 0 < split < len(expected) // 4  # a sharp edge splits the corners along it, not all
+            else:
+                assert split == 0
     finally:
         ob.to_mesh_clear()

@@ -28,7 +28,7 @@ def spheres_scene(instanced: bool) -> Scene:
     normals = [None, None, None]
     v2, t2 = meshes[2]
     n2 = v2 / np.linalg.norm(v2, axis=1, keepdims=True)
-    normals[2] = n2[t2].astype(np.float32)
+    normals[2] = n2.astype(np.float32)  # smooth; the others flat (zero vertex normals)
     transforms, mesh_of, tables = [], [], []
     for k in range(9):
         m = np.eye(4)
@@ -45,20 +45,17 @@ def spheres_scene(instanced: bool) -> Scene:
     if instanced:
         vs = np.cumsum([0] + [len(v) for v, _ in meshes])
         ts = np.cumsum([0] + [len(t) for _, t in meshes])
-        face = [np.repeat((np.cross(v[t][:, 1] - v[t][:, 0], v[t][:, 2] - v[t][:, 0]) /
-                           np.linalg.norm(np.cross(v[t][:, 1] - v[t][:, 0], v[t][:, 2] - v[t][:, 0]), axis=1,
-                                          keepdims=True))[:, None], 3, axis=1) for v, t in meshes]
         inst = Instances(
             vertices=np.vstack([v for v, _ in meshes]), triangles=np.vstack([t for _, t in meshes]),
             triangle_slot=np.zeros(ts[-1], np.int32),
-            corner_normals=np.vstack([normals[i] if normals[i] is not None else face[i] for i in range(3)]),
+            vertex_normals=np.vstack([normals[i] if normals[i] is not None else np.zeros_like(meshes[i][0])
+                                      for i in range(3)]),
             mesh_vertex_start=vs, mesh_triangle_start=ts, instance_mesh=np.array(mesh_of, np.int32),
             instance_transform=np.array(transforms), instance_material_start=np.arange(9, dtype=np.int32),
             instance_materials=np.array([t[0] for t in tables], np.int32), instance_object=np.zeros(9, np.int32))
         return Scene(width=48, height=32, camera=cam, vertices=base_v, triangles=base_t, triangle_material=base_m,
-                     material_albedo=albedo, material_emission=emission, instances=inst,
-                     corner_normals=np.repeat(np.array([0, 0, 1.0], np.float32)[None, None], 4, 0).repeat(3, 1))
-    verts, tris, mats, cn = [base_v], [base_t], [base_m], [np.repeat(np.array([0, 0, 1.0])[None, None], 4, 0).repeat(3, 1)]
+                     material_albedo=albedo, material_emission=emission, instances=inst)  # flat world
+    verts, tris, mats, vn = [base_v], [base_t], [base_m], [np.zeros_like(base_v)]
     offset = len(base_v)
     for k in range(9):
         v, t = meshes[mesh_of[k]]
@@ -67,19 +64,16 @@ def spheres_scene(instanced: bool) -> Scene:
         tris.append(t + offset)
         offset += len(v)
         mats.append(np.full(len(t), tables[k][0], np.int32))
-        n = normals[mesh_of[k]] if normals[mesh_of[k]] is not None else None
+        n = normals[mesh_of[k]]
         if n is None:
-            p = verts[-1][t]
-            f = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-            n = np.repeat((f / np.linalg.norm(f, axis=1, keepdims=True))[:, None], 3, axis=1)
+            n = np.zeros_like(v)
         else:
-            inv_t = np.linalg.inv(m[:3, :3]).T
-            n = n.reshape(-1, 3) @ inv_t.T
-            n = (n / np.linalg.norm(n, axis=1, keepdims=True)).reshape(-1, 3, 3)
-        cn.append(n)
+            n = n @ np.linalg.inv(m[:3, :3])  # the inverse transpose, row by row
+            n = n / np.linalg.norm(n, axis=1, keepdims=True)
+        vn.append(n)
     return Scene(width=48, height=32, camera=cam, vertices=np.vstack(verts), triangles=np.vstack(tris),
                  triangle_material=np.concatenate(mats), material_albedo=albedo, material_emission=emission,
-                 corner_normals=np.vstack(cn).astype(np.float32))
+                 vertex_normals=np.vstack(vn).astype(np.float32))
 
 
 def test_instances_render_as_the_flattened_scene(device):

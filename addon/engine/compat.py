@@ -51,8 +51,8 @@ def output_node(node_tree):
 
 
 def mesh_arrays(mesh):
-    """(vertices (V, 3) float32, triangles (T, 3) int32, material slot per triangle (T,) int32, corner normals
-    (T, 3, 3) or None) of an evaluated mesh, or None when it has no triangles; ``foreach_get`` into numpy only.
+    """(vertices (V, 3) float32, triangles (T, 3) int32, material slot per triangle (T,) int32, shading normals
+    (:func:`mesh_normals`)) of an evaluated mesh, or None when it has no triangles; ``foreach_get`` into numpy only.
 
     Where Blender has them (3.6+), the generic attributes (``position``, the face attribute ``material_index``,
     the corner attribute ``.corner_vert``) and ``loop_triangle_polygons`` are read: they are copied as whole
@@ -102,7 +102,7 @@ def mesh_arrays(mesh):
             slots = per_face[polygon]
     else:
         tris.foreach_get("material_index", slots)
-    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_corner_normals(mesh, tris, idx, corners, identity)
+    return verts.reshape(-1, 3), idx.reshape(-1, 3), slots, mesh_normals(mesh, tris, idx, corners, identity)
 
 
 def triangle_corners(tris) -> np.ndarray:
@@ -121,21 +121,28 @@ def _all_faces_flat(mesh) -> bool:
     return not smooth.any()
 
 
-def mesh_corner_normals(mesh, tris, vertices, corners=None, identity=False):
-    """(T, 3, 3) float32 shading normals at the corners of the loop triangles ``tris`` (whose T * 3 vertices
-    are ``vertices``, and corners ``corners`` where already read, or 3i, 3i + 1, 3i + 2 where ``identity``;
-    else read here, only if needed): smooth shading, sharp edges, custom split normals, as Blender computes
-    them; None when every face is flat. Blender 4.1+ has ``corner_normals``, and says in ``normals_domain`` where the
-    normals vary: per face (all flat), per vertex (smooth, no sharp edge, no custom normal: the vertex normals,
-    3.9M corners read as 0.66M vertices, 0.08 s less) or per corner. Before 4.1, ``calc_normals_split`` fills
-    ``loops[].normal``."""
+def mesh_normals(mesh, tris, vertices, corners=None, identity=False):
+    """Blender's shading normals of an evaluated mesh, as Blender computes them (smooth shading, sharp edges,
+    custom split normals): None when every face is flat; ("vertex", (V, 3)) when they are the vertex normals;
+    ("corner", (T, 3, 3) at the corners of the loop triangles ``tris``, (V, 3) vertex normals) otherwise.
+    ``vertices`` are the triangles' T * 3 vertices, ``corners`` their corners where already read, or 3i, 3i + 1,
+    3i + 2 where ``identity`` (else read here, only if needed).
+
+    Blender 4.1+ has ``corner_normals``, and says in ``normals_domain`` where the normals vary: per face (all
+    flat), per vertex (smooth, no sharp edge, no custom normal: 0.66M vertex normals read instead of 3.9M
+    corners) or per corner. Before 4.1, ``calc_normals_split`` fills ``loops[].normal`` and ``vertices[].normal``
+    holds the vertex normals."""
     domain = getattr(mesh, "normals_domain", None)
     if domain == "FACE":
         return None
+    vertex_normals = np.empty(len(mesh.vertices) * 3, np.float32)
+    if VERSION >= (4, 1, 0):
+        mesh.vertex_normals.foreach_get("vector", vertex_normals)
+    else:
+        mesh.vertices.foreach_get("normal", vertex_normals)
+    vertex_normals = vertex_normals.reshape(-1, 3)
     if domain == "POINT":
-        normals = np.empty(len(mesh.vertices) * 3, np.float32)
-        mesh.vertex_normals.foreach_get("vector", normals)
-        return normals.reshape(-1, 3)[vertices].reshape(-1, 3, 3)
+        return "vertex", vertex_normals
     if domain is None and _all_faces_flat(mesh):
         return None
     n_loops = len(mesh.loops)
@@ -146,10 +153,10 @@ def mesh_corner_normals(mesh, tris, vertices, corners=None, identity=False):
         mesh.calc_normals_split()
         mesh.loops.foreach_get("normal", normals)
     if identity:
-        return normals.reshape(-1, 3, 3)
+        return "corner", normals.reshape(-1, 3, 3), vertex_normals
     if corners is None:
         corners = triangle_corners(tris)
-    return normals.reshape(-1, 3)[corners].reshape(-1, 3, 3)
+    return "corner", normals.reshape(-1, 3)[corners].reshape(-1, 3, 3), vertex_normals
 
 
 def write_pass(render_pass, pixels) -> None:

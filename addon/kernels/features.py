@@ -82,7 +82,7 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY", device: str = "cpu"
         ortho=ortho,
         dof=(not ortho) and cam.aperture_radius > 0.0,
         transparent=bool(scene.film.transparent),
-        smooth_normals=scene.corner_normals is not None or scene.instances.corner_normals is not None,
+        smooth_normals=scene.vertex_normals is not None or scene.instances.vertex_normals is not None,
         analytic_lights=len(scene.lights) > 0,
         hittable_lights=bool(np.any(hittable_with_extent(scene))),
         suns=bool(np.any(meetable_suns(scene))),

@@ -127,8 +127,8 @@ class Instances:
     """(T, 3) int32 indices local to their mesh's vertices."""
     triangle_slot: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
     """(T,) material slot of each triangle (resolved per instance through ``instance_materials``)."""
-    corner_normals: np.ndarray | None = None
-    """(T, 3, 3) object-space shading normals, or None: all flat."""
+    vertex_normals: np.ndarray | None = None
+    """(V, 3) object-space shading normal of each vertex (as ``Scene.vertex_normals``), or None: all flat."""
     mesh_vertex_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
     """(M + 1,) where each unique mesh's vertices start (and the end)."""
     mesh_triangle_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
@@ -170,9 +170,10 @@ class Scene:
     film: Film = field(default_factory=Film)
     lights: Lights = field(default_factory=Lights)
     instances: Instances = field(default_factory=Instances)
-    corner_normals: np.ndarray | None = None
-    """(T, 3, 3) float32 shading normal at each triangle corner (smooth shading, custom normals), or None: all
-    faces flat. Flat faces in a scene that has smooth ones carry their face normal at every corner."""
+    vertex_normals: np.ndarray | None = None
+    """(V, 3) float32 shading normal of each vertex, interpolated over each triangle (smooth shading), or None:
+    all faces flat. A zero normal shades with the triangle's own normal: the vertices of flat objects in a scene
+    with smooth ones. Sharp edges and custom normals are split vertices (a vertex per distinct corner normal)."""
     world_radiance: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
     """(3,) float32 radiance of the uniform background."""
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -194,8 +195,8 @@ class Scene:
             self.triangle_object = np.zeros(len(self.triangles), np.int32)
         self.triangle_object = np.ascontiguousarray(self.triangle_object, np.int32).reshape(-1)
         self.camera.to_world = np.asarray(self.camera.to_world, np.float64).reshape(4, 4)
-        if self.corner_normals is not None:
-            self.corner_normals = np.ascontiguousarray(self.corner_normals, np.float32).reshape(-1, 3, 3)
+        if self.vertex_normals is not None:
+            self.vertex_normals = np.ascontiguousarray(self.vertex_normals, np.float32).reshape(-1, 3)
 
     @property
     def num_triangles(self) -> int:

@@ -46,8 +46,9 @@ class Geometry:
     """The world mesh's tree, whose root is node 0."""
     points: wp.array(dtype=wp.vec3)
     indices: wp.array(dtype=wp.int32)
-    corner_normals: wp.array(dtype=wp.vec3)
-    """Three per triangle (smooth shading); a placeholder when all faces are flat."""
+    vertex_normals: wp.array(dtype=wp.vec3)
+    """One per vertex of ``points`` (smooth shading; zero: the triangle's own); a placeholder when all faces are
+    flat."""
     triangle_material: wp.array(dtype=wp.int32)
 
 
@@ -72,7 +73,10 @@ class InstanceSet:
     material_start: wp.array(dtype=wp.int32)
     materials: wp.array(dtype=wp.int32)
     triangle_slot: wp.array(dtype=wp.int32)
-    corner_normals: wp.array(dtype=wp.vec3)
+    indices: wp.array(dtype=wp.int32)
+    """Three per triangle of every unique mesh (as ``mesh_triangle_start`` numbers them): its vertices among all
+    meshes' ``vertex_normals``; a placeholder when all faces are flat."""
+    vertex_normals: wp.array(dtype=wp.vec3)
 
 
 @wp.struct
@@ -602,16 +606,17 @@ def hit_material(geo: Geometry, inst: InstanceSet, h: SurfaceHit) -> int:
 
 @wp.func
 def hit_shading_normal(geo: Geometry, inst: InstanceSet, h: SurfaceHit, winding_sign: float, n: wp.vec3) -> wp.vec3:
-    """The interpolated corner normal in world space, turned to the side the ray arrived on, or the geometric
-    normal ``n`` where the two disagree about that side."""
+    """The interpolated vertex normal in world space, turned to the side the ray arrived on, or the geometric
+    normal ``n`` where the two disagree about that side (or the vertices' normals are zero: flat faces)."""
     ns = wp.vec3(0.0)
     if h.instance < 0:
-        ns = h.u * geo.corner_normals[3 * h.face + 0] + h.v * geo.corner_normals[3 * h.face + 1] \
-            + (1.0 - h.u - h.v) * geo.corner_normals[3 * h.face + 2]
+        i = 3 * h.face
+        ns = h.u * geo.vertex_normals[geo.indices[i]] + h.v * geo.vertex_normals[geo.indices[i + 1]] \
+            + (1.0 - h.u - h.v) * geo.vertex_normals[geo.indices[i + 2]]
     else:
-        base = 3 * (inst.mesh_triangle_start[inst.instance_mesh[h.instance]] + h.face)
-        nl = h.u * inst.corner_normals[base + 0] + h.v * inst.corner_normals[base + 1] \
-            + (1.0 - h.u - h.v) * inst.corner_normals[base + 2]
+        i = 3 * (inst.mesh_triangle_start[inst.instance_mesh[h.instance]] + h.face)
+        nl = h.u * inst.vertex_normals[inst.indices[i]] + h.v * inst.vertex_normals[inst.indices[i + 1]] \
+            + (1.0 - h.u - h.v) * inst.vertex_normals[inst.indices[i + 2]]
         ns = normal_matrix(inst.to_object[h.instance]) @ nl
     length = wp.length(ns)
     if length <= 0.0:

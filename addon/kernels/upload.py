@@ -165,13 +165,12 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
     geo.bvh = upload_triangle_bvh(world_bvh, points, device, indices)
     geo.points = points
     geo.indices = indices
-    smooth = scene.corner_normals is not None or scene.instances.corner_normals is not None
-    normals = scene.corner_normals
-    if normals is None and smooth and len(tris):
-        normals = face_normals(scene.vertices, tris)  # flat here, smooth in the instances
-    if normals is None or not len(tris):
-        normals = np.zeros((1, 3, 3), np.float32)
-    geo.corner_normals = device_array(np.asarray(normals, np.float32).reshape(-1, 3), wp.vec3, device)
+    smooth = scene.vertex_normals is not None or scene.instances.vertex_normals is not None
+    normals = scene.vertex_normals if len(tris) else None
+    if normals is None:
+        # flat here (and smooth in the instances, or nowhere): zero normals, the triangles' own
+        normals = np.zeros((len(verts) if smooth else 1, 3), np.float32)
+    geo.vertex_normals = device_array(normals, wp.vec3, device)
     geo.triangle_material = device_array(scene.triangle_material, wp.int32, device)
 
     mats = Materials()
@@ -345,14 +344,6 @@ def light_bounds(L: Lights, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return (c - ext - pad).astype(np.float32), (c + ext + pad).astype(np.float32)
 
 
-def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) each triangle's unit normal at its three corners (flat shading)."""
-    p = vertices[triangles].astype(np.float64)
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-    return np.repeat(n[:, None, :], 3, axis=1).astype(np.float32)
-
-
 def upload_instances(scene: Scene, device: str, smooth: bool, wide: bool) -> tuple[InstanceSet, list]:
     """Each unique mesh's BVH (one TriangleBvh for all), the instance transforms both ways, and a BVH over
     instance bounds."""
@@ -388,13 +379,16 @@ def upload_instances(scene: Scene, device: str, smooth: bool, wide: bool) -> tup
     s.material_start = device_array(I.instance_material_start, wp.int32, device)
     s.materials = device_array(I.instance_materials, wp.int32, device)
     s.triangle_slot = device_array(I.triangle_slot, wp.int32, device)
-    normals = I.corner_normals
-    if normals is None and smooth and len(I.triangles):
-        normals = np.concatenate([face_normals(I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]],
-                                               I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]])
-                                  for m in range(I.num_meshes)])
-    s.corner_normals = device_array(np.zeros((1, 3), np.float32) if normals is None else normals.reshape(-1, 3),
-                                    wp.vec3, device)
+    normals = I.vertex_normals
+    if normals is None:
+        normals = np.zeros((len(I.vertices) if smooth else 1, 3), np.float32)
+    s.vertex_normals = device_array(normals, wp.vec3, device)
+    if smooth:  # each triangle's vertices among all meshes' (the normals' numbering)
+        mesh_of_triangle = np.repeat(np.arange(I.num_meshes), np.diff(I.mesh_triangle_start))
+        vertex_start = I.mesh_vertex_start[:-1].astype(np.int32)[mesh_of_triangle]
+        s.indices = device_array((I.triangles + vertex_start[:, None]).reshape(-1), wp.int32, device)
+    else:
+        s.indices = wp.zeros(1, dtype=wp.int32, device=device)
     # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
     if len(I):
         lowers, uppers = np.array([v.min(axis=0) for v, _ in meshes]), np.array([v.max(axis=0) for v, _ in meshes])

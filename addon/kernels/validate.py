@@ -155,19 +155,15 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
     if scene.width < 1 or scene.height < 1:
         raise ValueError(f"image size {scene.width} x {scene.height} has no pixels")
 
-    # Nothing dropped (the usual case): the arrays are kept as they are, not copied (a 1.6 M-triangle mesh's
-    # corner normals alone are 58 MB).
+    # Nothing dropped (the usual case): the arrays are kept as they are, not copied.
     all_kept = bool(keep.all())
 
     def kept(a):
         return a if all_kept else a[keep]
 
-    normals = scene.corner_normals
-    if normals is not None:
-        normals = kept(normals)
-        if not np.isfinite(normals).all():
-            # A non-finite normal becomes 0, which the integrator replaces by the geometric normal.
-            normals = np.nan_to_num(normals, nan=0.0, posinf=0.0, neginf=0.0)
+    if scene.vertex_normals is not None and len(scene.vertex_normals) != len(v):
+        raise ValueError("vertex_normals must have one normal per vertex")
+    normals = finite_normals(scene.vertex_normals)
 
     lights, light_warnings = sanitize_lights(scene.lights)
     warnings += light_warnings
@@ -178,7 +174,7 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
         scene,
         lights=lights,
         instances=instances,
-        corner_normals=normals,
+        vertex_normals=normals,
         triangles=kept(tri),
         triangle_material=kept(mat),
         triangle_object=kept(scene.triangle_object),
@@ -187,6 +183,14 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
         world_radiance=world.astype(np.float32),
     )
     return cleaned, warnings
+
+
+def finite_normals(normals: np.ndarray | None) -> np.ndarray | None:
+    """Vertex normals with each non-finite component set to 0 (a zero normal shades with the triangle's own
+    normal), copied only where one is not finite."""
+    if normals is None or np.isfinite(normals).all():
+        return normals
+    return np.nan_to_num(normals, nan=0.0, posinf=0.0, neginf=0.0)
 
 
 def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
@@ -234,6 +238,8 @@ def sanitize_instances(inst: Instances, object_names: list[str], num_materials: 
         names = ", ".join(sorted({object_names[i] for i in inst.instance_object[~keep_inst][:5]}))
         warnings.append(f"{np.count_nonzero(~keep_inst)} instances with a non-finite or flat transform were "
                         f"dropped ({names})")
+    if inst.vertex_normals is not None and len(inst.vertex_normals) != len(inst.vertices):
+        raise ValueError("instances.vertex_normals must have one normal per vertex")
     table_ok = np.all((inst.instance_materials >= 0) & (inst.instance_materials < num_materials))
     if not table_ok:
         raise ValueError("instance_materials indexes a material that does not exist")
@@ -241,7 +247,7 @@ def sanitize_instances(inst: Instances, object_names: list[str], num_materials: 
         inst,
         triangles=inst.triangles[keep_tri],
         triangle_slot=inst.triangle_slot[keep_tri],
-        corner_normals=None if inst.corner_normals is None else np.nan_to_num(inst.corner_normals[keep_tri]),
+        vertex_normals=finite_normals(inst.vertex_normals),
         mesh_triangle_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         instance_mesh=inst.instance_mesh[keep_inst],
         instance_transform=inst.instance_transform[keep_inst],

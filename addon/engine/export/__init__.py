@@ -37,7 +37,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
     origin = camera.to_world[:3, 3].copy()
     camera.to_world[:3, 3] = 0.0
     meshes, instances = export_meshes(depsgraph, origin, log)
-    vertices, triangles, triangle_material, triangle_object, corner_normals = meshes.arrays()
+    vertices, triangles, triangle_material, triangle_object, vertex_normals = meshes.arrays()
     materials = meshes.materials
     width, height = render_resolution(scene.render)
     return Scene(
@@ -50,7 +50,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
         vertices=vertices,
         triangles=triangles,
         triangle_material=triangle_material,
-        corner_normals=corner_normals,
+        vertex_normals=vertex_normals,
         material_albedo=np.array([m.albedo for m in materials], np.float32).reshape(-1, 3),
         material_emission=np.array([m.emission for m in materials], np.float32).reshape(-1, 3),
         world_radiance=export_world(scene.world, log),

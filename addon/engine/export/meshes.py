@@ -28,7 +28,7 @@ class LocalMesh:
     vertices: np.ndarray  # (V, 3) float32
     triangles: np.ndarray  # (T, 3) int32
     slots: np.ndarray  # (T,) int32 material slot of each triangle
-    normals: np.ndarray | None = None  # (T, 3, 3) float32 corner normals, None when all faces are flat
+    normals: np.ndarray | None = None  # (V, 3) float32 shading normal per vertex, None when all faces are flat
 
 
 @dataclass
@@ -39,7 +39,7 @@ class MeshExport:
     triangles: list = field(default_factory=list)
     triangle_material: list = field(default_factory=list)
     triangle_object: list = field(default_factory=list)
-    corner_normals: list = field(default_factory=list)  # per object: (T, 3, 3) world-space, or None (flat)
+    vertex_normals: list = field(default_factory=list)  # per object: (V, 3) world-space, or None (flat)
     object_names: list[str] = field(default_factory=list)
     materials: list[MaterialParams] = field(default_factory=list)
     material_names: list[str] = field(default_factory=list)
@@ -59,17 +59,17 @@ class MeshExport:
             world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
         self.vertices.append(world.astype(np.float32))
         if local.normals is not None and np.array_equal(matrix[:3, :3], np.eye(3)):
-            self.corner_normals.append(local.normals)  # no rotation or scale: the normals as they are
+            self.vertex_normals.append(local.normals)  # no rotation or scale: the normals as they are
         elif local.normals is not None:
             # Normals transform by the inverse transpose, and are renormalized (non-uniform scale). Directions
             # need no float64: float32 keeps them to 1e-7, and halves the time on million-triangle meshes.
             inv_t = np.linalg.inv(matrix[:3, :3]).T.astype(np.float32)
-            n = local.normals.reshape(-1, 3) @ inv_t.T
+            n = local.normals @ inv_t.T
             length = np.sqrt(np.einsum("ij,ij->i", n, n))
             n /= np.maximum(length, 1e-30)[:, None]
-            self.corner_normals.append(n.reshape(-1, 3, 3))
+            self.vertex_normals.append(n)
         else:
-            self.corner_normals.append(None)
+            self.vertex_normals.append(None)
         self.triangles.append(local.triangles + self._vertex_count)
         self._vertex_count += len(local.vertices)
         slots = np.clip(local.slots, 0, len(slot_materials) - 1)
@@ -84,17 +84,9 @@ class MeshExport:
         vertices = cat(self.vertices, (0, 3), np.float32)
         triangles = cat(self.triangles, (0, 3), np.int32)
         normals = None
-        if any(n is not None for n in self.corner_normals):
-            # A flat object among smooth ones carries its face normal at each corner.
-            parts = []
-            for n, tri in zip(self.corner_normals, self.triangles):
-                if n is None:
-                    p = vertices[tri].astype(np.float64)
-                    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-                    face /= np.maximum(np.linalg.norm(face, axis=1, keepdims=True), 1e-30)
-                    n = np.repeat(face[:, None, :], 3, axis=1).astype(np.float32)
-                parts.append(n)
-            normals = np.concatenate(parts)
+        if any(n is not None for n in self.vertex_normals):
+            normals = np.concatenate([flat_vertex_normals(len(v)) if n is None else n
+                                      for n, v in zip(self.vertex_normals, self.vertices)])
         return (vertices, triangles, cat(self.triangle_material, (0,), np.int32),
                 cat(self.triangle_object, (0,), np.int32), normals)
 
@@ -110,10 +102,48 @@ def evaluated_mesh(ob):
 
 
 def read_local_mesh(ob) -> LocalMesh | None:
-    """Vertices, triangles and material slots of an evaluated object, by ``foreach_get``."""
+    """Vertices, triangles, material slots and shading normals of an evaluated object, by ``foreach_get``."""
     with evaluated_mesh(ob) as me:
         arrays = compat.mesh_arrays(me) if me is not None else None
-    return LocalMesh(*arrays) if arrays is not None else None
+    if arrays is None:
+        return None
+    vertices, triangles, slots, normals = arrays
+    if normals is None:
+        return LocalMesh(vertices, triangles, slots)
+    if normals[0] == "vertex":
+        return LocalMesh(vertices, triangles, slots, normals[1])
+    vertices, triangles, per_vertex = split_corner_normals(vertices, triangles, normals[1], normals[2])
+    return LocalMesh(vertices, triangles, slots, per_vertex)
+
+
+SAME_NORMAL = 1e-6
+"""A corner normal within this (per component) of its vertex's normal is that normal (Blender copies the vertex
+normal to the corners of a vertex without sharp edges; 3.4's split normals round it differently)."""
+
+
+def split_corner_normals(vertices: np.ndarray, triangles: np.ndarray, corner_normals: np.ndarray,
+                         vertex_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-corner normals (sharp edges, custom normals, flat faces among smooth ones) as per-vertex normals:
+    a corner whose normal is its vertex's keeps the vertex, every other corner gets a vertex of its own at the
+    same position (Cycles splits vertices the same way), so that the kernels read one normal per vertex.
+    Returns the vertices, triangles and (V', 3) normals. The extra vertices are not merged: merging them costs
+    a sort of the corners (0.5 s per million fully split triangles), more than the memory it saves."""
+    idx = triangles.reshape(-1)
+    cn = corner_normals.reshape(-1, 3)
+    split = np.flatnonzero(np.any(np.abs(cn - vertex_normals[idx]) > SAME_NORMAL, axis=1))
+    if not len(split):
+        return vertices, triangles, vertex_normals
+    idx = idx.copy()
+    new_vertices = vertices[idx[split]]
+    idx[split] = len(vertices) + np.arange(len(split), dtype=np.int32)
+    return (np.concatenate([vertices, new_vertices]), idx.reshape(-1, 3),
+            np.concatenate([vertex_normals, cn[split]]))
+
+
+def flat_vertex_normals(count: int) -> np.ndarray:
+    """The normals of a flat object's vertices in a scene with smooth ones: zero, which the kernels read as
+    "shade with the triangle's own normal" (so flat faces cost no normals of their own)."""
+    return np.zeros((count, 3), np.float32)
 
 
 def slot_materials(ob, export: MeshExport, log: ErrorLog) -> np.ndarray:
@@ -136,7 +166,8 @@ def build_instances(meshes: list[LocalMesh], uses: list[tuple[int, np.ndarray, n
     starts_t = np.cumsum([0] + [len(m.triangles) for m in meshes])
     normals = None
     if any(m.normals is not None for m in meshes):
-        normals = np.concatenate([m.normals if m.normals is not None else _face_normals(m) for m in meshes])
+        normals = np.concatenate([flat_vertex_normals(len(m.vertices)) if m.normals is None else m.normals
+                                  for m in meshes])
     # Every table covers every slot its mesh uses (a slot past the object's last one takes that last one, as
     # the flattened path clips it).
     need = [int(m.slots.max()) + 1 if len(m.slots) else 1 for m in meshes]
@@ -148,7 +179,7 @@ def build_instances(meshes: list[LocalMesh], uses: list[tuple[int, np.ndarray, n
         vertices=np.concatenate([m.vertices for m in meshes]).astype(np.float32),
         triangles=np.concatenate([m.triangles for m in meshes]).astype(np.int32),
         triangle_slot=np.concatenate([m.slots for m in meshes]).astype(np.int32),
-        corner_normals=normals,
+        vertex_normals=normals,
         mesh_vertex_start=starts_v.astype(np.int64),
         mesh_triangle_start=starts_t.astype(np.int64),
         instance_mesh=np.array([u[0] for u in uses], np.int32),
@@ -157,13 +188,6 @@ def build_instances(meshes: list[LocalMesh], uses: list[tuple[int, np.ndarray, n
         instance_materials=np.concatenate(tables).astype(np.int32),
         instance_object=np.array([u[3] for u in uses], np.int32),
     )
-
-
-def _face_normals(m: LocalMesh) -> np.ndarray:
-    p = m.vertices[m.triangles].astype(np.float64)
-    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    face /= np.maximum(np.linalg.norm(face, axis=1, keepdims=True), 1e-30)
-    return np.repeat(face[:, None, :], 3, axis=1).astype(np.float32)
 
 
 def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> tuple[MeshExport, Instances]:
