@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from .device import cpu_threads, init_warp
+
 NODE = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
 """An inner node's two child boxes: rows x, y, z of (lower 0, upper 0, lower 1, upper 1)."""
 STACK_SIZE = 32
@@ -90,16 +92,35 @@ def triangle_boxes(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.i
 
 @wp.kernel(enable_backward=False)
 def gather_leaf_points(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
-                       leaf_triangles: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.vec3)):
-    k = wp.tid()
+                       leaf_triangles: wp.array(dtype=wp.int32), first: int, out: wp.array(dtype=wp.vec3)):
+    k = first + wp.tid()
     tri = leaf_triangles[k // 3]
     out[k] = points[indices[3 * tri + k % 3]]
 
 
+PARALLEL_GATHER = 300_000
+"""From this many leaf vertices on, the CPU gathers them in one slice per core (Warp runs a CPU launch on one
+thread and releases the GIL): on two cores, million's 4.9 M leaf vertices gathered in random leaf order take
+0.09 s instead of 0.19 (median of 10)."""
+
+
 def leaf_points(points: wp.array, indices: wp.array, leaf_triangles: wp.array) -> wp.array:
     """The three vertices of each leaf slot's triangle, in leaf order (on the arrays' device)."""
-    out = wp.empty(3 * leaf_triangles.shape[0], dtype=wp.vec3, device=points.device)
-    wp.launch(gather_leaf_points, out.shape[0], [points, indices, leaf_triangles, out], device=points.device)
+    device = points.device
+    out = wp.empty(3 * leaf_triangles.shape[0], dtype=wp.vec3, device=device)
+    n = out.shape[0]
+    threads = cpu_threads() if device.is_cpu and n >= PARALLEL_GATHER else 1
+    bounds = [n * i // threads for i in range(threads + 1)]
+
+    def gather(i: int) -> None:
+        wp.launch(gather_leaf_points, bounds[i + 1] - bounds[i], [points, indices, leaf_triangles, bounds[i], out],
+                  device=device)
+
+    if threads == 1:
+        gather(0)
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(gather, range(threads)))
     return out
 
 
@@ -298,12 +319,50 @@ class WideBvh:
     """Wide nodes on the longest path from the root."""
 
 
+@wp.kernel(enable_backward=False)
+def collapse_kernel(nodes: wp.array(dtype=NODE), kids: wp.array(dtype=wp.vec4i), wide: wp.array(dtype=wp.int32),
+                    index: wp.array(dtype=wp.int32), out_nodes: wp.array(dtype=NODE4),
+                    out_children: wp.array(dtype=CHILDREN4)):
+    """Wide node w from binary node wide[w]: a leaf child keeps slot 2j, an inner child gives its two children
+    slots 2j and 2j + 1 (``index``: a binary node's wide number)."""
+    w = wp.tid()
+    b = wide[w]
+    node = NODE4()
+    refs = CHILDREN4()
+    for slot in range(4):
+        for row in range(6):
+            node[row, slot] = EMPTY_BOX
+        refs[slot] = -1
+        refs[4 + slot] = 0
+    k = kids[b]
+    for j in range(2):
+        child = k[j]
+        for g in range(2):
+            source, pair, ref, count, used = b, j, child, k[2 + j], g == 0
+            if child >= 0:
+                grand = kids[child]
+                source, pair, ref, count, used = child, g, grand[g], grand[2 + g], True
+                if ref >= 0:
+                    ref = index[ref]
+            if used:
+                box = nodes[source]
+                slot = 2 * j + g
+                for axis in range(3):
+                    node[axis, slot] = box[axis, 2 * pair]
+                    node[3 + axis, slot] = box[axis, 2 * pair + 1]
+                refs[slot] = ref
+                refs[4 + slot] = count
+    out_nodes[w] = node
+    out_children[w] = refs
+
+
 def collapse(tree: FlatBvh) -> WideBvh:
     """``tree`` as a BVH4 with the same leaves: each inner node at an even level becomes a wide node whose children
     are its inner children's children and its leaf children (the plain collapse of a binary tree, as in Wald,
-    Benthin and Boulos, "Getting Rid of Packets", 2008). It halves the levels a ray goes down, and the four
-    boxes of a node are tested at once; on the CPU it traces 1.15-1.35 x as many rays per second
-    (benchmarks/bvh2_experiment.py)."""
+    Benthin and Boulos, "Getting Rid of Packets", 2008), one CPU thread per wide node in ``collapse_kernel``
+    (the same tree as numpy's gathers gave, 5-7 x faster: 0.02 s for 250k wide nodes). It halves the levels a
+    ray goes down, and the four boxes of a node are tested at once; on the CPU it traces 1.15-1.35 x as many
+    rays per second (benchmarks/bvh2_experiment.py)."""
     kids = tree.children
     n = len(kids)
     level = np.zeros(n, np.int64)
@@ -314,29 +373,19 @@ def collapse(tree: FlatBvh) -> WideBvh:
         frontier = frontier[frontier >= 0]
         d += 1
     wide = np.flatnonzero(level % 2 == 0)  # node 0 first: it is the root
-    index = np.full(n, -1, np.int64)
-    index[wide] = np.arange(len(wide))
-    nodes = np.full((len(wide), 6, 4), EMPTY_BOX, np.float32)
-    refs = np.full((len(wide), 4), -1, np.int64)
-    counts = np.zeros((len(wide), 4), np.int32)
-    for j in range(2):
-        child = kids[wide, j]
-        leaf = child < 0
-        # a leaf child keeps slot 2j; an inner child gives its two children slots 2j and 2j + 1
-        nodes[leaf, :3, 2 * j] = tree.nodes[wide[leaf], :, 2 * j]
-        nodes[leaf, 3:, 2 * j] = tree.nodes[wide[leaf], :, 2 * j + 1]
-        refs[leaf, 2 * j] = child[leaf]
-        counts[leaf, 2 * j] = kids[wide[leaf], 2 + j]
-        inner = child[~leaf]
-        for g in range(2):
-            nodes[~leaf, :3, 2 * j + g] = tree.nodes[inner, :, 2 * g]
-            nodes[~leaf, 3:, 2 * j + g] = tree.nodes[inner, :, 2 * g + 1]
-            grand = kids[inner, g]
-            refs[~leaf, 2 * j + g] = np.where(grand >= 0, index[np.maximum(grand, 0)], grand)
-            counts[~leaf, 2 * j + g] = kids[inner, 2 + g]
     if (d + 1) // 2 > STACK_SIZE // 2:
         raise TreeTooDeep(f"the BVH is {d} levels deep, more than the wide traversal's stack allows")
-    children = np.concatenate([refs.astype(np.int32), counts], axis=1)
+    index = np.full(n, -1, np.int32)
+    index[wide] = np.arange(len(wide), dtype=np.int32)
+    init_warp()
+    nodes = wp.empty(len(wide), dtype=NODE4, device="cpu")
+    children = wp.empty(len(wide), dtype=CHILDREN4, device="cpu")
+    wp.launch(collapse_kernel, len(wide), [wp.array(tree.nodes, dtype=NODE, device="cpu", copy=False),
+                                           wp.array(kids, dtype=wp.vec4i, device="cpu", copy=False),
+                                           wp.array(wide.astype(np.int32), dtype=wp.int32, device="cpu"),
+                                           wp.array(index, dtype=wp.int32, device="cpu", copy=False),
+                                           nodes, children], device="cpu")
+    nodes, children = nodes.numpy(), children.numpy()
     return WideBvh(nodes, children, tree.leaf_triangles, (d + 1) // 2)
 
 

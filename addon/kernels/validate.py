@@ -9,25 +9,61 @@ repair becomes one message that names the object or material at fault (the engin
 from __future__ import annotations
 
 import dataclasses
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import warp as wp
 
-from .device import cpu_threads
+from .device import init_warp
 from .scene import LIGHT_KINDS, Instances, Lights, Scene
 
-PARALLEL_TRIANGLES = 200_000
-"""From this many triangles on, the per-triangle checks run in chunks on every core (numpy releases the GIL
-in them): 0.12 s -> 0.06 s for the 1.6 M triangles of million on two cores."""
+MISSING_VERTEX, NON_FINITE, USABLE, UNSURE = 0, 1, 2, 3
+"""What :func:`classify_triangles` says of a triangle: an index out of range; a NaN or infinite vertex; usable
+(a normal float32 can compute, decided in float32 alone); or to be decided by :func:`usable_in_part`."""
 
 
-def per_triangle(check, triangles: np.ndarray, *args) -> np.ndarray:
-    """``check(triangles, *args)``, a per-triangle array, computed in chunks on every core for a large mesh."""
-    threads = cpu_threads()
-    if len(triangles) < PARALLEL_TRIANGLES or threads < 2:
-        return check(triangles, *args)
-    with ThreadPoolExecutor(threads) as pool:
-        return np.concatenate(list(pool.map(lambda part: check(part, *args), np.array_split(triangles, threads))))
+@wp.kernel(enable_backward=False)
+def classify_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array(dtype=wp.int32),
+                    out: wp.array(dtype=wp.int32)):
+    i = wp.tid()
+    n = vertices.shape[0]
+    a = triangles[3 * i]
+    b = triangles[3 * i + 1]
+    c = triangles[3 * i + 2]
+    if a < 0 or a >= n or b < 0 or b >= n or c < 0 or c >= n:
+        out[i] = MISSING_VERTEX
+        return
+    p0 = vertices[a]
+    p1 = vertices[b]
+    p2 = vertices[c]
+    if not (wp.isfinite(p0) and wp.isfinite(p1) and wp.isfinite(p2)):
+        out[i] = NON_FINITE
+        return
+    e1 = p1 - p0
+    e2 = p2 - p0
+    cross = wp.cross(e1, e2)
+    c2 = wp.dot(cross, cross)
+    s2 = wp.dot(e1, e1) * wp.dot(e2, e2)
+    # |e1 x e2| > 1e-5 |e1| |e2|, squared: usable_in_part's float32 shortcut. Squares that neither overflow
+    # nor underflow also keep |e1 x e2| within float32's normal range; anything else is left to numpy.
+    kind = UNSURE
+    if c2 > 1.0e-10 * s2 and c2 > 0.0 and c2 < 3.0e38 and s2 < 3.0e38:
+        kind = USABLE
+    out[i] = kind
+
+
+def classify_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(T,) int32 per triangle :data:`MISSING_VERTEX`, :data:`NON_FINITE`, :data:`USABLE` or :data:`UNSURE`:
+    one Warp kernel on the CPU (1.6 M triangles in about 20 ms on one core, against 0.13 s for the same
+    checks in numpy on two)."""
+    init_warp()
+    out = np.empty(len(triangles), np.int32)
+    if not len(triangles):
+        return out
+    v = wp.array(np.ascontiguousarray(vertices, np.float32).reshape(-1, 3), dtype=wp.vec3, device="cpu", copy=False)
+    t = wp.array(np.ascontiguousarray(triangles, np.int32).reshape(-1), dtype=wp.int32, device="cpu", copy=False)
+    wp.launch(classify_kernel, len(triangles), [v, t, wp.array(out, dtype=wp.int32, device="cpu", copy=False)],
+              device="cpu")
+    return out
 
 
 def cross_length(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,8 +84,17 @@ def triangle_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 def usable_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """:func:`usable_in_part` of every triangle, on every core for a large mesh."""
-    return per_triangle(usable_in_part, triangles, np.asarray(vertices, np.float32))
+    """Whether each triangle (of finite ``vertices``) has a normal the kernels can use (:func:`usable_in_part`),
+    decided by :func:`classify_triangles`, and by numpy for the few it leaves unsure."""
+    return _usable(np.asarray(vertices, np.float32), triangles, classify_triangles(vertices, triangles))
+
+
+def _usable(vertices: np.ndarray, triangles: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    ok = kind == USABLE
+    unsure = np.flatnonzero(kind == UNSURE)
+    if len(unsure):
+        ok[unsure] = usable_in_part(triangles[unsure], vertices)
+    return ok
 
 
 def usable_in_part(triangles: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -76,13 +121,6 @@ def usable_in_part(triangles: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return ok
 
 
-def indexed_and_finite(triangles: np.ndarray, finite_vertex: np.ndarray) -> np.ndarray:
-    """Per triangle: whether its three indices are vertices, and whether those vertices are finite."""
-    in_range = np.all((triangles >= 0) & (triangles < len(finite_vertex)), axis=1)
-    finite = np.all(finite_vertex[np.where(in_range[:, None], triangles, 0)], axis=1)
-    return np.stack([in_range, finite], axis=1)
-
-
 def _names(names: list[str], indices: np.ndarray, kind: str) -> str:
     picked = [names[i] if i < len(names) else f"{kind} #{i}" for i in np.unique(indices)[:5]]
     more = len(np.unique(indices)) - len(picked)
@@ -102,24 +140,20 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
     keep = np.ones(len(tri), bool)
 
     if len(tri):
-        finite_vertex = np.all(np.isfinite(v), axis=1)
-        checks = per_triangle(indexed_and_finite, tri, finite_vertex)
-        in_range, finite_tri = checks[:, 0], checks[:, 1]
+        kind = classify_triangles(v, tri)
+        in_range, finite_tri = kind != MISSING_VERTEX, kind > NON_FINITE
         if not in_range.all():
             warnings.append(f"{np.count_nonzero(~in_range)} triangles index missing vertices and were dropped")
         keep &= in_range
-        safe_tri = tri if in_range.all() else np.where(in_range[:, None], tri, 0)
         bad = keep & ~finite_tri
         if bad.any():
             warnings.append(
                 f"{np.count_nonzero(bad)} triangles with NaN or infinite vertices were dropped "
                 f"(objects: {_names(scene.object_names, scene.triangle_object[bad], 'object')})")
         keep &= finite_tri
-        with np.errstate(over="ignore"):  # a float64 vertex beyond float32's range becomes inf: dropped below
-            v_safe = np.where(finite_vertex[:, None], v, 0).astype(np.float32)
         # Repeated vertices, collinear ones, or too small for float32: no normal, so dropped rather than
         # shaded with garbage.
-        degenerate = keep & ~usable_triangles(v_safe, safe_tri)
+        degenerate = keep & ~_usable(v, tri, kind)
         if degenerate.any():
             warnings.append(
                 f"{np.count_nonzero(degenerate)} degenerate (zero-area) triangles were dropped "
@@ -225,9 +259,9 @@ def sanitize_instances(inst: Instances, object_names: list[str], num_materials: 
     keep_tri = np.ones(len(inst.triangles), bool)
     mesh_of_tri = np.repeat(np.arange(inst.num_meshes), np.diff(inst.mesh_triangle_start))
     global_tri = inst.triangles + inst.mesh_vertex_start[:-1][mesh_of_tri, None]
-    finite_vertex = np.all(np.isfinite(inst.vertices), axis=1)
-    keep_tri &= np.all(finite_vertex[global_tri], axis=1)
-    keep_tri &= usable_triangles(np.where(finite_vertex[:, None], inst.vertices, 0), global_tri)
+    kind = classify_triangles(inst.vertices, global_tri)
+    keep_tri &= kind > NON_FINITE  # (an index out of range, also dropped, is an exporter bug)
+    keep_tri &= _usable(inst.vertices, global_tri, kind)
     if not keep_tri.all():
         warnings.append(f"{np.count_nonzero(~keep_tri)} degenerate or non-finite triangles of instanced meshes "
                         "were dropped")
