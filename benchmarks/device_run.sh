@@ -14,6 +14,9 @@
 #   benchmarks/device_run.sh ab        each scene (SCENES) rendered by an older checkout (OLD, a .gpu/old_* folder) and
 #                                      by this one with each of Warp's BVH builders (BUILDERS) and BVH widths,
 #                                      same card, same samples (1024², 256 spp)
+#   benchmarks/device_run.sh session   what matters most when device time is short, in one call: the kernel tests
+#                                      of the traversal, instances, lights and samplers on cuda:0, then the bench
+#                                      scenes (and million, where carried) through the binary and the wide BVH
 #   benchmarks/device_run.sh compare   growth with triangle count to 1e7 at 1024², and speed against error
 #                                      against Mitsuba 3 cuda_ad_rgb
 # Needs .gpu/ (ignored): cornell_box.npz (in the format of old_*/ too, for their runs), bench/*.npz (the large ones in .gpu-big/, carried in another call) (benchmarks/render_blend.py ...
@@ -25,6 +28,18 @@ OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
 case "${1:-tests}" in
+session)
+  python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
+  timeout "${TEST_LIMIT:-240}" python3 -m pytest -q -p no:cacheprovider tests/test_kernels_bvh.py \
+    tests/test_kernels_instances.py tests/test_kernels_analytic.py tests/test_sampling_chi2.py \
+    tests/test_kernels_render.py tests/test_kernels_furnace.py -k cuda 2>&1 | tee "$OUT/pytest.log" \
+    | grep -E "passed|failed|Error" | tail -n 20
+  for s in .gpu/bench/cornell.npz .gpu/bench/instanced.npz .gpu/bench/many_lights.npz .gpu/bench/sun_room.npz \
+           .gpu-big/million.npz; do
+    [ -f "$s" ] && python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --bvh binary wide \
+      --json "$OUT/widths.jsonl" 2>&1 | grep -E "samples/s|Error"
+  done
+  ;;
 tests)
   python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
   python3 -m pytest -q -s -p no:cacheprovider tests -k "cuda" 2>&1 | tee "$OUT/pytest.log" \
