@@ -12,7 +12,8 @@ from benchmarks.exr import read_exr
 def render_to_exr(bpy, path: str) -> np.ndarray:
     """``bpy.ops.render.render(write_still=True)`` of the current scene with warptrace; (H, W, 4) top row first."""
     scene = bpy.context.scene
-    scene.render.engine = "WARPTRACE"
+    if scene.render.engine != "WARPTRACE":  # setting it, even unchanged, frees Persistent Data
+        scene.render.engine = "WARPTRACE"
     settings = scene.render.image_settings
     if settings.file_format != "OPEN_EXR":
         settings.file_format = "OPEN_EXR"

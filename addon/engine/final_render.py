@@ -12,6 +12,7 @@ import traceback
 from ..kernels import describe_device, render_progressive
 from ..kernels.device import resolve_devices
 from ..kernels.multidevice import MultiDeviceRenderer
+from ..kernels.persistent import GeometryCache
 from ..kernels.features import features_of
 from ..kernels.renderer import create_renderer, load_kernels
 from . import compat
@@ -53,12 +54,14 @@ def _render(engine, depsgraph) -> None:
     for device in devices:
         load_kernels(device, features_of(scene, settings.sampling_pattern, device))
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
+    cache = persistent_geometry(engine, depsgraph.scene_eval.render.use_persistent_data and len(devices) == 1)
     if len(devices) > 1:
         renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed,
                                        pattern=settings.sampling_pattern)
     else:
         renderer, warning = create_renderer(scene, devices[0], max_bounces=settings.max_bounces,
-                                            seed=settings.seed, pattern=settings.sampling_pattern)
+                                            seed=settings.seed, pattern=settings.sampling_pattern,
+                                            geometry_cache=cache)
         if warning:
             log.warn(warning)
             device_name = describe_device(renderer.device)
@@ -71,16 +74,30 @@ def _render(engine, depsgraph) -> None:
         mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
                            stopped_by=outcome.stopped_by, triangles=renderer.scene.num_triangles,
-                           mean_pixel_samples=mean_samples, rays=renderer.film.num_rays())
+                           mean_pixel_samples=mean_samples, rays=renderer.film.num_rays(),
+                           reused_geometry=bool(getattr(renderer, "reused_geometry", False)))
         bad = renderer.film.num_bad_samples()
         if bad:
             engine.report({"WARNING"}, f"Warp Trace: {bad} non-finite samples were discarded (counted as black)")
         adaptive = f" (adaptive: {mean_samples:.1f} per pixel on average)" if settings.use_adaptive_sampling else ""
         ending = {"cancel": " (cancelled)", "noise_threshold": " (every pixel below the noise threshold)"}
+        kept = " (BVHs kept from the last render: Persistent Data)" if last_render["reused_geometry"] else ""
         engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples{adaptive} in {outcome.seconds:.2f} s "
-                                f"on {device_name}" + ending.get(outcome.stopped_by, ""))
+                                f"on {device_name}" + ending.get(outcome.stopped_by, "") + kept)
     finally:
         renderer.close()
+
+
+def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
+    """The engine's geometry cache where Persistent Data is on (Blender then keeps this engine between renders,
+    so the cache lives as long as Blender keeps the data); None, and the cache dropped, where it is off."""
+    if not keep:
+        engine.warptrace_geometry = None
+        return None
+    cache = getattr(engine, "warptrace_geometry", None)
+    if cache is None:
+        cache = engine.warptrace_geometry = GeometryCache()
+    return cache
 
 
 def _render_passes(engine, renderer, settings, device_name):

@@ -72,6 +72,8 @@ class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
         super().draw(context)
         if context.scene.warptrace.device == "MULTI_CUDA":
             self.layout.prop(context.scene.warptrace, "cuda_devices")
+        # Blender's own setting, as Cycles shows it (Performance > Final Render): keep the BVHs between renders.
+        self.layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
 
 
 PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_film,

@@ -19,6 +19,7 @@ from .film import Film
 from .features import Features, features_of
 from .integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch, FilmArrays, trace_kernel
 from .scene import Scene
+from .persistent import GeometryCache
 from .upload import upload_scene
 from .validate import sanitize_scene
 
@@ -41,7 +42,7 @@ class Renderer:
 
     def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
                  threads: int | None = None, pattern: str = "SOBOL_BURLEY",
-                 cuda_launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
+                 cuda_launch: CudaLaunch = DEFAULT_CUDA_LAUNCH, geometry_cache: GeometryCache | None = None):
         init_warp()
         self.scene, self.warnings = sanitize_scene(scene)
         self.device = device
@@ -51,8 +52,11 @@ class Renderer:
         self.features = features_of(self.scene, pattern, device)
         self.cuda_launch = cuda_launch if self.gpu else DEFAULT_CUDA_LAUNCH  # no other kernel to build on a CPU
         self.kernel = trace_kernel(self.features, self.cuda_launch)
+        hits = geometry_cache.hits if geometry_cache is not None else 0
         self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights,
-                                   wide_bvh=self.features.wide_bvh)
+                                   wide_bvh=self.features.wide_bvh, cache=geometry_cache)
+        self.reused_geometry = geometry_cache is not None and geometry_cache.hits > hits
+        """Whether the meshes and their BVHs came from ``geometry_cache`` (Persistent Data)."""
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
         # Nothing emits and the world is black: every path carries zero, so the image is black at once (a
@@ -148,16 +152,21 @@ def is_out_of_memory(error: BaseException) -> bool:
 
 
 def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int = 0,
-                    pattern: str = "SOBOL_BURLEY") -> tuple[Renderer, str | None]:
+                    pattern: str = "SOBOL_BURLEY",
+                    geometry_cache: GeometryCache | None = None) -> tuple[Renderer, str | None]:
     """A Renderer on ``device``; if a GPU runs out of memory for this scene, one on the CPU instead, with a
     warning that says so (a render should not fail because the GPU is too small for it)."""
     try:
-        return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed, pattern=pattern), None
+        return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed, pattern=pattern,
+                        geometry_cache=geometry_cache), None
     except RuntimeError as e:
         if not (wp.get_device(device).is_cuda and is_out_of_memory(e)):
             raise
         name = wp.get_device(device).name
+    if geometry_cache is not None:
+        geometry_cache.clear()
     gc.collect()  # give back what the failed upload allocated before the CPU copy is made
-    renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed, pattern=pattern)
+    renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed, pattern=pattern,
+                        geometry_cache=geometry_cache)
     return renderer, (f"the GPU ({name}) ran out of memory for this scene: rendering on the CPU instead "
                       "(set Device to CPU to skip the GPU)")

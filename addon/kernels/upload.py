@@ -19,6 +19,7 @@ from .light_choice import LightSet
 from .light_tree import LightTree, LightTreeArrays, build_light_tree
 from .traversal import Geometry, InstanceSet, TriangleBvh
 from .lights import SELECTION_WEIGHTS, LightSelection, build_light_selection
+from .persistent import GeometryCache, geometry_key
 from .scene import LIGHT_FLAGS, LIGHT_KINDS, Lights
 from .scene import Scene
 from .validate import triangle_areas
@@ -139,9 +140,44 @@ def upload_triangle_bvh(tree: FlatBvh | WideBvh, points: wp.array, device: str,
     return b
 
 
-def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: bool = False) -> DeviceScene:
+@dataclass
+class MeshGeometry:
+    """The part of a DeviceScene that a render with the same geometry can reuse (persistent.GeometryCache):
+    the world mesh's tree, vertices, indices and normals, and the instances."""
+
+    bvh: TriangleBvh
+    points: wp.array
+    indices: wp.array
+    vertex_normals: wp.array
+    instances: InstanceSet
+    keep_alive: list
+
+
+def upload_geometry(scene: Scene, device: str, wide_bvh: bool) -> MeshGeometry:
+    """The sanitized scene's meshes on ``device`` with their BVHs (binary, or wide if ``wide_bvh``)."""
+    tris = np.ascontiguousarray(scene.triangles, np.int32)
+    # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
+    # gets one of zero area, which the watertight test never hits (its determinant is 0).
+    verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)
+    flat = tris.reshape(-1) if len(tris) else np.zeros(3, np.int32)
+    points = device_array(verts, wp.vec3, device)
+    indices = device_array(flat, wp.int32, device)
+    world_bvh = mesh_bvh(points, indices, wide_bvh)
+    smooth = scene.vertex_normals is not None or scene.instances.vertex_normals is not None
+    normals = scene.vertex_normals if len(tris) else None
+    if normals is None:
+        # flat here (and smooth in the instances, or nowhere): zero normals, the triangles' own
+        normals = np.zeros((len(verts) if smooth else 1, 3), np.float32)
+    instances, instance_objects = upload_instances(scene, device, smooth, wide_bvh)
+    return MeshGeometry(upload_triangle_bvh(world_bvh, points, device, indices), points, indices,
+                        device_array(normals, wp.vec3, device), instances, instance_objects)
+
+
+def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: bool = False,
+                 cache: GeometryCache | None = None) -> DeviceScene:
     """Copy a sanitized scene to ``device`` and build its BVHs (binary, or wide if ``wide_bvh``:
-    features.wide_bvh), and the light tree if ``light_tree`` (features.tree_lights)."""
+    features.wide_bvh), and the light tree if ``light_tree`` (features.tree_lights). With a ``cache``, the
+    meshes and their BVHs come from it when the last render it holds had the same geometry."""
     init_warp()
     tris = np.ascontiguousarray(scene.triangles, np.int32)
     emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
@@ -152,25 +188,20 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
     sun_disc = sun_area(scene)
     selection = build_light_selection(emission_per_triangle, areas, analytic_powers(scene, sun_disc),
                                       splits_lights(scene))
-    # Warp needs at least one element per array, and a BVH at least one triangle: a scene without triangles
-    # gets one of zero area, which the watertight test never hits (its determinant is 0).
-    verts = scene.vertices if len(tris) else np.zeros((3, 3), np.float32)
-    flat = tris.reshape(-1) if len(tris) else np.zeros(3, np.int32)
 
-    points = device_array(verts, wp.vec3, device)
-    indices = device_array(flat, wp.int32, device)
-    world_bvh = mesh_bvh(points, indices, wide_bvh)
-
+    key = geometry_key(scene, device, wide_bvh) if cache is not None else None
+    meshes = cache.get(key) if cache is not None else None
+    if meshes is None:
+        if cache is not None:
+            cache.clear()  # the last render's meshes go before these are made, not after
+        meshes = upload_geometry(scene, device, wide_bvh)
+        if cache is not None:
+            cache.put(key, meshes)
     geo = Geometry()
-    geo.bvh = upload_triangle_bvh(world_bvh, points, device, indices)
-    geo.points = points
-    geo.indices = indices
-    smooth = scene.vertex_normals is not None or scene.instances.vertex_normals is not None
-    normals = scene.vertex_normals if len(tris) else None
-    if normals is None:
-        # flat here (and smooth in the instances, or nowhere): zero normals, the triangles' own
-        normals = np.zeros((len(verts) if smooth else 1, 3), np.float32)
-    geo.vertex_normals = device_array(normals, wp.vec3, device)
+    geo.bvh = meshes.bvh
+    geo.points = meshes.points
+    geo.indices = meshes.indices
+    geo.vertex_normals = meshes.vertex_normals
     geo.triangle_material = device_array(scene.triangle_material, wp.int32, device)
 
     mats = Materials()
@@ -201,8 +232,6 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
         triangle_entry[selection.triangles] = np.arange(len(selection.triangles), dtype=np.int32)
     ls.triangle_entry = device_array(triangle_entry, wp.int32, device)
 
-    instances, instance_objects = upload_instances(scene, device, smooth, wide_bvh)
-
     return DeviceScene(
         device=device,
         width=scene.width,
@@ -213,8 +242,8 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
         light_set=ls,
         selection=selection,
         light_bvh=bvh,
-        instances=instances,
-        keep_alive=instance_objects,
+        instances=meshes.instances,
+        keep_alive=meshes.keep_alive,
         world=wp.vec3(*scene.world_radiance),
         camera=camera_params(scene.camera, scene.film, device),
     )
