@@ -34,10 +34,9 @@ session)
     tests/test_kernels_instances.py tests/test_kernels_analytic.py tests/test_sampling_chi2.py \
     tests/test_kernels_render.py tests/test_kernels_furnace.py -k cuda 2>&1 | tee "$OUT/pytest.log" \
     | grep -E "passed|failed|Error" | tail -n 20
-  for s in .gpu/bench/cornell.npz .gpu/bench/instanced.npz .gpu/bench/many_lights.npz .gpu/bench/sun_room.npz \
-           .gpu-big/million.npz; do
-    [ -f "$s" ] && python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 --bvh binary wide \
-      --json "$OUT/widths.jsonl" 2>&1 | grep -E "samples/s|Error"
+  for s in ${SCENES:-.gpu/bench/cornell.npz .gpu/bench/instanced.npz .gpu/bench/many_lights.npz .gpu-big/million.npz}; do
+    [ -f "$s" ] && timeout "${RENDER_LIMIT:-120}" python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 \
+      --size 1024 --bvh binary wide --json "$OUT/widths.jsonl" 2>&1 | grep -E "samples/s|Error"
   done
   ;;
 tests)
