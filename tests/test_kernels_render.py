@@ -132,3 +132,27 @@ def test_cuda_launch_changes_speed_not_image(device):
             if not r.gpu:
                 assert r.cuda_launch == DEFAULT_CUDA_LAUNCH
     assert np.allclose(images[0], images[1], rtol=1e-5, atol=1e-6), np.abs(images[0] - images[1]).max()
+
+
+def test_zero_and_non_finite_vertex_normals_shade_with_the_triangles_own(device):
+    """A zero vertex normal (a flat object among smooth ones) and a NaN one (sanitized to zero) shade the plane
+    under point lights as no normals at all: same seed, the same image. Tilted normals change it (so the
+    normals are read) by far more than the noise."""
+    scene, _ = plane_under_point_lights(3, size=12)
+    images = {}
+    normals = {"none": None, "zero": np.zeros((4, 3), np.float32),
+               "nan": np.array([[np.nan, 0, 1], [0, 0, 0], [0, np.inf, 0], [0, 0, 0]], np.float32),
+               "tilted": np.tile(np.array([0.6, 0.0, 0.8], np.float32), (4, 1))}
+    for name, n in normals.items():
+        scene.vertex_normals = n
+        with Renderer(scene, device=device, max_bounces=1, seed=5) as r:
+            assert r.features.smooth_normals == (n is not None)
+            r.add_samples(16)
+            images[name] = (r.film.mean(), r.film.variance_of_mean())
+    (flat, flat_var), (zero, _), (nan, _), (tilted, tilted_var) = (images[k] for k in normals)
+    np.testing.assert_array_equal(zero, flat)
+    np.testing.assert_array_equal(nan, flat)
+    # The standard error of each image mean: pixels independent, its three channels at worst fully correlated
+    # (a factor 3 on the variance of their sum).
+    z = (tilted.mean() - flat.mean()) / np.sqrt((tilted_var.sum() + flat_var.sum()) / tilted_var.size ** 2 * 3)
+    assert abs(z) > 10, z

@@ -220,11 +220,11 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
 
 
 def finite_normals(normals: np.ndarray | None) -> np.ndarray | None:
-    """Vertex normals with each non-finite component set to 0 (a zero normal shades with the triangle's own
-    normal), copied only where one is not finite."""
+    """Vertex normals with each one that has a NaN or infinite component set to 0 (a zero normal shades with
+    the triangle's own normal), copied only where there is one."""
     if normals is None or np.isfinite(normals).all():
         return normals
-    return np.nan_to_num(normals, nan=0.0, posinf=0.0, neginf=0.0)
+    return np.where(np.all(np.isfinite(normals), axis=1, keepdims=True), normals, 0).astype(np.float32)
 
 
 def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
