@@ -402,25 +402,34 @@ def root_box(tree: FlatBvh | WideBvh) -> tuple[np.ndarray, np.ndarray]:
 
 def join(first: FlatBvh | WideBvh, second: FlatBvh | WideBvh) -> FlatBvh | WideBvh:
     """Two trees of the same kind as one, under a new root whose two children are their roots; the second
-    tree's leaf slots follow the first's."""
-    flat, roots = concatenate([first, second])
+    tree's leaf slots follow the first's. Each array is written once, into its place (million's two halves:
+    23 MB of nodes), rather than concatenated and then shifted."""
     wide = isinstance(first, WideBvh)
-    children = flat.children.copy()
-    refs = children[:, :children.shape[1] // 2]
-    refs[refs >= 0] += 1  # every node moves down one for the new root
-    (lo0, hi0), (lo1, hi1) = root_box(first), root_box(second)
-    if wide:
-        node = np.full((1, 6, 4), EMPTY_BOX, np.float32)
-        node[0, :3, 0], node[0, 3:, 0], node[0, :3, 1], node[0, 3:, 1] = lo0, hi0, lo1, hi1
-        kids = np.array([[roots[0] + 1, roots[1] + 1, -1, -1, 0, 0, 0, 0]], np.int32)
-    else:
-        node = np.stack([lo0, hi0, lo1, hi1], axis=1)[None].astype(np.float32)
-        kids = np.array([[roots[0] + 1, roots[1] + 1, 0, 0]], np.int32)
-    depth = flat.depth + 1
+    n0, n1 = len(first.nodes), len(second.nodes)
+    s0 = len(first.leaf_triangles)
+    if 1 + n0 + n1 >= 2**31 or s0 + len(second.leaf_triangles) >= 2**31:
+        raise RuntimeError("too many triangles for the BVH's 32-bit references")
+    depth = max(first.depth, second.depth) + 1
     if depth > (STACK_SIZE // 2 if wide else STACK_SIZE):
         raise TreeTooDeep(f"the joined BVH is {depth} levels deep, more than the traversal's stack allows")
-    return type(flat)(np.concatenate([node, flat.nodes]), np.concatenate([kids, children]).astype(np.int32),
-                      flat.leaf_triangles, depth)
+    nodes = np.empty((1 + n0 + n1,) + first.nodes.shape[1:], np.float32)
+    children = np.empty((1 + n0 + n1, first.children.shape[1]), np.int32)
+    width = children.shape[1] // 2
+    nodes[1:1 + n0], nodes[1 + n0:] = first.nodes, second.nodes
+    children[1:1 + n0], children[1 + n0:] = first.children, second.children
+    # Every inner node moves down one for the new root, the second tree's by the first's nodes as well; the
+    # second tree's leaves (-(first slot) - 1) move by the first's slots. Counts stay.
+    for refs, shift in ((children[1:1 + n0, :width], (1, 0)), (children[1 + n0:, :width], (1 + n0, -s0))):
+        refs += np.where(refs >= 0, np.int32(shift[0]), np.int32(shift[1]))
+    (lo0, hi0), (lo1, hi1) = root_box(first), root_box(second)
+    if wide:
+        nodes[0] = EMPTY_BOX
+        nodes[0, :3, 0], nodes[0, 3:, 0], nodes[0, :3, 1], nodes[0, 3:, 1] = lo0, hi0, lo1, hi1
+        children[0] = [1, 1 + n0, -1, -1, 0, 0, 0, 0]
+    else:
+        nodes[0] = np.stack([lo0, hi0, lo1, hi1], axis=1)
+        children[0] = [1, 1 + n0, 0, 0]
+    return type(first)(nodes, children, np.concatenate([first.leaf_triangles, second.leaf_triangles]), depth)
 
 
 def build_bvh_in_halves(points: wp.array, triangles: np.ndarray, builder: str | None, leaf_size: int | None,
