@@ -30,9 +30,10 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
 case "${1:-tests}" in
 session)
   python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
-  timeout "${TEST_LIMIT:-240}" python3 -m pytest -q -p no:cacheprovider tests/test_kernels_bvh.py \
+  # shellcheck disable=SC2086
+  timeout "${TEST_LIMIT:-240}" python3 -m pytest -q -p no:cacheprovider ${TESTS:-tests/test_kernels_bvh.py \
     tests/test_kernels_instances.py tests/test_kernels_analytic.py tests/test_sampling_chi2.py \
-    tests/test_kernels_render.py tests/test_kernels_furnace.py -k cuda 2>&1 | tee "$OUT/pytest.log" \
+    tests/test_kernels_render.py tests/test_kernels_furnace.py} -k cuda 2>&1 | tee "$OUT/pytest.log" \
     | grep -E "passed|failed|Error" | tail -n 20
   for s in ${SCENES:-.gpu/bench/cornell.npz .gpu/bench/instanced.npz .gpu/bench/many_lights.npz .gpu-big/million.npz}; do
     [ -f "$s" ] && timeout "${RENDER_LIMIT:-120}" python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 \
