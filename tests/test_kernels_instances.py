@@ -134,3 +134,27 @@ def test_instance_traversal_finds_the_flattened_hits(device):
         assert np.all(shadow[hit, 0] == 1) and np.all(shadow[hit, 1] == 0), f"{what}: shadow rays wrong"
     print(f"\nMEASURED instance traversal on {device}: {hit.sum()} hits of {n} rays the same through both top-level "
           "trees as flattened")
+
+
+def test_npz_round_trip_and_files_with_corner_normals(tmp_path):
+    """save_npz / load_npz keep the scene (the instanced spheres render the same after the trip), and a file
+    from before per-vertex normals (``corner_normals``, three per triangle) still loads smooth: each corner
+    becomes a vertex, and it renders as the per-vertex scene does, to float32 rounding."""
+    scene = spheres_scene(True)
+    path = tmp_path / "spheres.npz"
+    scene.save_npz(path)
+    inst = scene.instances
+    mesh = np.repeat(np.arange(inst.num_meshes), np.diff(inst.mesh_triangle_start))
+    corners = inst.vertex_normals[inst.triangles + inst.mesh_vertex_start[:-1][mesh, None]]
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != "instances_vertex_normals"}
+    legacy = tmp_path / "legacy.npz"
+    np.savez(legacy, instances_corner_normals=corners, **arrays)
+    images = []
+    for s in (scene, Scene.load_npz(path), Scene.load_npz(legacy)):
+        with Renderer(s, device="cpu", max_bounces=2, seed=3) as r:
+            r.add_samples(4)
+            images.append(r.film.mean())
+    np.testing.assert_array_equal(images[1], images[0])
+    np.testing.assert_allclose(images[2], images[0], rtol=1e-4, atol=1e-6)
+    assert not np.allclose(images[0], 0)

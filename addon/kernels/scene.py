@@ -224,15 +224,38 @@ class Scene:
             for f in dataclasses.fields(cls):
                 if f.name not in _NESTED and f.name in data:
                     kwargs[f.name] = data[f.name]
+            legacy = {k: data[k] for k in ("corner_normals", "instances_corner_normals") if k in data}
         for k in ("width", "height"):
             kwargs[k] = int(kwargs[k])
         for k in ("object_names", "material_names"):
             kwargs[k] = [str(s) for s in kwargs.get(k, [])]
         kwargs["lights"].names = [str(s) for s in kwargs["lights"].names]
-        return cls(**kwargs)
+        scene = cls(**kwargs)
+        if "corner_normals" in legacy:
+            _corners_as_vertices(scene, legacy["corner_normals"])
+        if "instances_corner_normals" in legacy:
+            _corners_as_vertices(scene.instances, legacy["instances_corner_normals"])
+        return scene
 
 
 _NESTED = {"camera": Camera, "film": Film, "lights": Lights, "instances": Instances}
+
+
+def _corners_as_vertices(owner, corner_normals: np.ndarray) -> None:
+    """A file saved before normals were per vertex (``corner_normals``, three per triangle): every triangle
+    corner becomes a vertex of its own with its normal, so the file renders as it did. ``owner`` is the Scene
+    or its Instances (whose triangles are numbered within each mesh: each mesh's corners stay together)."""
+    tri = owner.triangles.astype(np.int64)
+    if isinstance(owner, Instances):
+        mesh = np.repeat(np.arange(owner.num_meshes), np.diff(owner.mesh_triangle_start))
+        tri = tri + owner.mesh_vertex_start[:-1][mesh, None]
+        owner.mesh_vertex_start = (3 * owner.mesh_triangle_start).astype(np.int64)
+        local = np.arange(3 * len(tri)) - 3 * owner.mesh_triangle_start[:-1][np.repeat(mesh, 3)]
+        owner.triangles = local.reshape(-1, 3).astype(np.int32)
+    else:
+        owner.triangles = np.arange(3 * len(tri), dtype=np.int32).reshape(-1, 3)
+    owner.vertices = np.ascontiguousarray(owner.vertices[tri].reshape(-1, 3), np.float32)
+    owner.vertex_normals = np.ascontiguousarray(corner_normals, np.float32).reshape(-1, 3)
 
 
 def _scalar(a: np.ndarray):
