@@ -103,6 +103,14 @@ SUN_DIRECTIONS = np.array([[0.3, 0.2, -1.0], [-0.5, 0.4, -0.8]]) / np.linalg.nor
 SUN_HALF_ANGLES = np.array([0.0, 0.1])
 
 
+def lit_plane(lights: Lights, albedo: float, size: int) -> Scene:
+    """The 40 m plane z = 0 of the light-object scenes, seen at an angle from (0, -7, 2), under ``lights``."""
+    return Scene(width=size, height=size, camera=look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25),
+                 vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
+                 triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32), triangle_material=np.zeros(2, np.int32),
+                 material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
+
+
 def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24,
                              suns: int = 0) -> tuple[Scene, np.ndarray]:
     """The plane of ``plane_under_light`` under ``count`` point lights of radius 0 at heights 0.6 to 1.5 and
@@ -134,11 +142,8 @@ def plane_under_point_lights(count: int, albedo: float = 0.5, size: int = 24,
                     cos_half=(1.0 - omc).astype(np.float32), one_minus_cos_half=omc.astype(np.float32),
                     spot_smooth=np.zeros(count, np.float32), area=np.zeros(count, np.float32),
                     names=[f"Point.{i}" for i in range(total)] + [f"Sun.{i}" for i in range(count - total)])
-    cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
-    scene = Scene(width=size, height=size, camera=cam,
-                  vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
-                  triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32), triangle_material=np.zeros(2, np.int32),
-                  material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
+    scene = lit_plane(lights, albedo, size)
+    cam = scene.camera
     hit = plane_hits(cam, size).reshape(-1, 3).astype(np.float64)
     e = np.zeros((len(hit), 3))
     for i in range(total):
@@ -228,11 +233,8 @@ def plane_under_rect_lights(albedo: float = 0.5, size: int = 24) -> tuple[Scene,
     radiance = [(6.0, 4.0, 2.0), (1.0, 2.0, 3.0), (2.0e5, 2.0e5, 2.0e5)]
     lights = rect_lights(centres, axes_u, axes_v, radiance)
     assert np.all(lights.direction[:, 2] < 0), "every light faces the plane"
-    cam = look_at_camera((0, -7, 2.0), (0, -3, 0), fov_deg=25)
-    scene = Scene(width=size, height=size, camera=cam,
-                  vertices=np.array([[-20, -20, 0], [20, -20, 0], [20, 20, 0], [-20, 20, 0]], np.float32),
-                  triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32), triangle_material=np.zeros(2, np.int32),
-                  material_albedo=[[albedo] * 3], material_emission=[[0, 0, 0]], lights=lights)
+    scene = lit_plane(lights, albedo, size)
+    cam = scene.camera
     pts = plane_hits(cam, size).reshape(-1, 3).astype(np.float64)
     e = np.zeros((len(pts), 3))
     for c, u, v, le in zip(centres, axes_u, axes_v, radiance):

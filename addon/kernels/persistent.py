@@ -44,14 +44,9 @@ class GeometryCache:
     def __init__(self) -> None:
         self.key: bytes | None = None
         self.value = None
-        self.hits = 0
-        """Renders that reused the geometry (for the engine's report and the tests)."""
 
     def get(self, key: bytes):
-        if key == self.key:
-            self.hits += 1
-            return self.value
-        return None
+        return self.value if key == self.key else None
 
     def put(self, key: bytes, value) -> None:
         self.key, self.value = key, value

@@ -52,10 +52,9 @@ class Renderer:
         self.features = features_of(self.scene, pattern, device)
         self.cuda_launch = cuda_launch if self.gpu else DEFAULT_CUDA_LAUNCH  # no other kernel to build on a CPU
         self.kernel = trace_kernel(self.features, self.cuda_launch)
-        hits = geometry_cache.hits if geometry_cache is not None else 0
         self.dscene = upload_scene(self.scene, device, light_tree=self.features.tree_lights,
                                    wide_bvh=self.features.wide_bvh, cache=geometry_cache)
-        self.reused_geometry = geometry_cache is not None and geometry_cache.hits > hits
+        self.reused_geometry = self.dscene.reused_geometry
         """Whether the meshes and their BVHs came from ``geometry_cache`` (Persistent Data)."""
         self.region = self.scene.film.region(self.scene.width, self.scene.height)
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)

@@ -241,21 +241,48 @@ class Scene:
 _NESTED = {"camera": Camera, "film": Film, "lights": Lights, "instances": Instances}
 
 
+SAME_NORMAL = 1e-6
+"""A corner normal within this (per component) of its vertex's normal is that normal (Blender copies the vertex
+normal to the corners of a vertex without sharp edges; 3.4's split normals round it differently)."""
+
+
+def split_corner_normals(vertices: np.ndarray, triangles: np.ndarray, corner_normals: np.ndarray,
+                         vertex_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-corner normals (sharp edges, custom normals, flat faces among smooth ones) as per-vertex normals:
+    a corner whose normal is its vertex's keeps the vertex, every other corner gets a vertex of its own at the
+    same position (Cycles splits vertices the same way), so that the kernels read one normal per vertex.
+    Returns the vertices, triangles and (V', 3) normals. The extra vertices are not merged: merging them costs
+    a sort of the corners (0.5 s per million fully split triangles), more than the memory it saves."""
+    idx = triangles.reshape(-1)
+    cn = corner_normals.reshape(-1, 3)
+    split = np.flatnonzero(np.any(np.abs(cn - vertex_normals[idx]) > SAME_NORMAL, axis=1))
+    if not len(split):
+        return vertices, triangles, vertex_normals
+    idx = idx.copy()
+    new_vertices = vertices[idx[split]]
+    idx[split] = len(vertices) + np.arange(len(split), dtype=np.int32)
+    return (np.concatenate([vertices, new_vertices]), idx.reshape(-1, 3),
+            np.concatenate([vertex_normals, cn[split]]))
+
+
 def _corners_as_vertices(owner, corner_normals: np.ndarray) -> None:
-    """A file saved before normals were per vertex (``corner_normals``, three per triangle): every triangle
-    corner becomes a vertex of its own with its normal, so the file renders as it did. ``owner`` is the Scene
-    or its Instances (whose triangles are numbered within each mesh: each mesh's corners stay together)."""
-    tri = owner.triangles.astype(np.int64)
-    if isinstance(owner, Instances):
-        mesh = np.repeat(np.arange(owner.num_meshes), np.diff(owner.mesh_triangle_start))
-        tri = tri + owner.mesh_vertex_start[:-1][mesh, None]
-        owner.mesh_vertex_start = (3 * owner.mesh_triangle_start).astype(np.int64)
-        local = np.arange(3 * len(tri)) - 3 * owner.mesh_triangle_start[:-1][np.repeat(mesh, 3)]
-        owner.triangles = local.reshape(-1, 3).astype(np.int32)
-    else:
-        owner.triangles = np.arange(3 * len(tri), dtype=np.int32).reshape(-1, 3)
-    owner.vertices = np.ascontiguousarray(owner.vertices[tri].reshape(-1, 3), np.float32)
-    owner.vertex_normals = np.ascontiguousarray(corner_normals, np.float32).reshape(-1, 3)
+    """A file saved before normals were per vertex (``corner_normals``, three per triangle; flat faces among
+    smooth ones carried their face normal) as per-vertex normals: :func:`split_corner_normals` against zero
+    vertex normals, so that every corner with a normal gets a vertex of its own, and the file renders as it did.
+    ``owner`` is the Scene or its Instances, split mesh by mesh (each mesh's vertices stay together)."""
+    corners = np.asarray(corner_normals, np.float32).reshape(-1, 3, 3)
+    if not isinstance(owner, Instances):
+        owner.vertices, owner.triangles, owner.vertex_normals = split_corner_normals(
+            owner.vertices, owner.triangles, corners, np.zeros_like(owner.vertices))
+        return
+    vs, ts = owner.mesh_vertex_start, owner.mesh_triangle_start
+    parts = [split_corner_normals(owner.vertices[vs[m]:vs[m + 1]], owner.triangles[ts[m]:ts[m + 1]],
+                                  corners[ts[m]:ts[m + 1]], np.zeros_like(owner.vertices[vs[m]:vs[m + 1]]))
+             for m in range(owner.num_meshes)]
+    owner.vertices = np.concatenate([p[0] for p in parts]).astype(np.float32)
+    owner.triangles = np.concatenate([p[1] for p in parts]).astype(np.int32)
+    owner.vertex_normals = np.concatenate([p[2] for p in parts]).astype(np.float32)
+    owner.mesh_vertex_start = np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64)
 
 
 def _scalar(a: np.ndarray):

@@ -44,6 +44,8 @@ class DeviceScene:
     """Warp objects the structs refer to by id (meshes, BVHs), which must outlive them."""
     world: wp.vec3
     camera: CameraParams
+    reused_geometry: bool = False
+    """Whether ``geometry`` and ``instances`` came from a persistent.GeometryCache."""
 
 
 SMALL_MESH_LEAF_SIZE = {"cpu": 2, "cuda": None}
@@ -191,6 +193,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
 
     key = geometry_key(scene, device, wide_bvh) if cache is not None else None
     meshes = cache.get(key) if cache is not None else None
+    reused = meshes is not None
     if meshes is None:
         if cache is not None:
             cache.clear()  # the last render's meshes go before these are made, not after
@@ -244,6 +247,7 @@ def upload_scene(scene: Scene, device: str, light_tree: bool = False, wide_bvh: 
         light_bvh=bvh,
         instances=meshes.instances,
         keep_alive=meshes.keep_alive,
+        reused_geometry=reused,
         world=wp.vec3(*scene.world_radiance),
         camera=camera_params(scene.camera, scene.film, device),
     )

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import compat
 from ..errors import ErrorLog
-from ...kernels.scene import Instances
+from ...kernels.scene import Instances, split_corner_normals
 from .materials import MaterialParams, export_material
 
 GEOMETRY_TYPES = frozenset({"MESH", "CURVE", "SURFACE", "FONT", "META"})
@@ -114,30 +114,6 @@ def read_local_mesh(ob) -> LocalMesh | None:
         return LocalMesh(vertices, triangles, slots, normals[1])
     vertices, triangles, per_vertex = split_corner_normals(vertices, triangles, normals[1], normals[2])
     return LocalMesh(vertices, triangles, slots, per_vertex)
-
-
-SAME_NORMAL = 1e-6
-"""A corner normal within this (per component) of its vertex's normal is that normal (Blender copies the vertex
-normal to the corners of a vertex without sharp edges; 3.4's split normals round it differently)."""
-
-
-def split_corner_normals(vertices: np.ndarray, triangles: np.ndarray, corner_normals: np.ndarray,
-                         vertex_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-corner normals (sharp edges, custom normals, flat faces among smooth ones) as per-vertex normals:
-    a corner whose normal is its vertex's keeps the vertex, every other corner gets a vertex of its own at the
-    same position (Cycles splits vertices the same way), so that the kernels read one normal per vertex.
-    Returns the vertices, triangles and (V', 3) normals. The extra vertices are not merged: merging them costs
-    a sort of the corners (0.5 s per million fully split triangles), more than the memory it saves."""
-    idx = triangles.reshape(-1)
-    cn = corner_normals.reshape(-1, 3)
-    split = np.flatnonzero(np.any(np.abs(cn - vertex_normals[idx]) > SAME_NORMAL, axis=1))
-    if not len(split):
-        return vertices, triangles, vertex_normals
-    idx = idx.copy()
-    new_vertices = vertices[idx[split]]
-    idx[split] = len(vertices) + np.arange(len(split), dtype=np.int32)
-    return (np.concatenate([vertices, new_vertices]), idx.reshape(-1, 3),
-            np.concatenate([vertex_normals, cn[split]]))
 
 
 def flat_vertex_normals(count: int) -> np.ndarray:
