@@ -10,6 +10,8 @@ neither's filter approximation biases the comparison). The reference is warptrac
 (r² + 0.01)); seconds are the render call after a warm-up render (kernels compiled, scene uploaded), so they
 are the steady state of each renderer; setup and first-render seconds are reported beside them. Efficiency is
 1 / (relMSE x seconds). Without Mitsuba (not installed, or no OptiX) only warptrace's rows are written.
+warptrace's rows vary by ``--patterns``, ``--launch`` and ``--light-choice`` (split or tree: levers.py's
+split_tree lever, on the GPU), with the mesh BVH layout of ``--bvh`` (default: bvh.WIDE_BVH).
 """
 
 from __future__ import annotations
@@ -23,9 +25,10 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from addon.kernels import Renderer, Scene  # noqa: E402
+from addon.kernels import Renderer, Scene, bvh  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
 from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
+from benchmarks.levers import lever  # noqa: E402
 from benchmarks.metrics import rel_mse  # noqa: E402
 
 
@@ -76,8 +79,16 @@ def main(argv=None) -> None:
     ap.add_argument("--json")
     ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
                     help="warptrace's CUDA launches to compare: THREADS or THREADSxMIN_BLOCKS (integrator.CudaLaunch)")
+    ap.add_argument("--patterns", nargs="*", default=["SOBOL_BURLEY", "RANDOM"], help="warptrace's sampling patterns")
+    ap.add_argument("--light-choice", nargs="*", choices=["split", "tree"], default=["split"],
+                    help="with few light objects: split (every one sampled at each vertex, the default) or tree "
+                         "(one picked by the light tree); levers.py's split_tree lever, on this GPU")
+    ap.add_argument("--bvh", choices=["binary", "wide"],
+                    help="warptrace's mesh BVH layout (default: bvh.WIDE_BVH for the device)")
     args = ap.parse_args(argv)
     init_warp()
+    if args.bvh:
+        bvh.WIDE_BVH.update(dict.fromkeys(bvh.WIDE_BVH, args.bvh == "wide"))
     try:
         from benchmarks.mitsuba_scene import render_mitsuba
 
@@ -95,11 +106,14 @@ def main(argv=None) -> None:
         ref, ref_s, _, _ = warptrace_render(scene, args.ref_spp, args.bounces, args.device, 99, "SOBOL_BURLEY")
         print(f"[gpu_vs_mitsuba] {name}: reference {args.ref_spp} spp in {ref_s:.1f} s", flush=True)
         for spp in args.spp:
-            for pattern, launch in [(p, CudaLaunch.parse(c)) for p in ("SOBOL_BURLEY", "RANDOM") for c in args.launch]:
-                img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern, launch)
+            for pattern, launch, choice in [(p, CudaLaunch.parse(c), k) for p in args.patterns for c in args.launch
+                                            for k in args.light_choice]:
+                with lever("split_tree", choice == "split"):
+                    img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern,
+                                                              launch)
                 e = rel_mse(img, ref)
                 rows.append({"scene": name, "renderer": f"warptrace {pattern}", "cuda_launch": str(launch),
-                             "spp": spp, "seconds": secs,
+                             "bvh": "wide" if bvh.uses_wide_bvh(args.device) else "binary", "light_choice": choice, "spp": spp, "seconds": secs,
                              "first_render_s": setup, "rel_mse": e, "efficiency": 1 / (e * secs),
                              "msamples_per_s": scene.width * scene.height * spp / secs / 1e6,
                              "grays_per_s": rays / secs / 1e9})
