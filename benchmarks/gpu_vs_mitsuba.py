@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene, bvh  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
+from addon.kernels.features import splits_lights  # noqa: E402
 from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
 from benchmarks.levers import lever  # noqa: E402
 from benchmarks.metrics import rel_mse  # noqa: E402
@@ -106,8 +107,10 @@ def main(argv=None) -> None:
         ref, ref_s, _, _ = warptrace_render(scene, args.ref_spp, args.bounces, args.device, 99, "SOBOL_BURLEY")
         print(f"[gpu_vs_mitsuba] {name}: reference {args.ref_spp} spp in {ref_s:.1f} s", flush=True)
         for spp in args.spp:
+            # The tree choice applies where lights are split and there are two or more (levers.py's rule).
+            choices = [k for k in args.light_choice if k == "split" or (splits_lights(scene) and len(scene.lights) > 1)]
             for pattern, launch, choice in [(p, CudaLaunch.parse(c), k) for p in args.patterns for c in args.launch
-                                            for k in args.light_choice]:
+                                            for k in choices]:
                 with lever("split_tree", choice == "split"):
                     img, secs, setup, rays = warptrace_render(scene, spp, args.bounces, args.device, spp, pattern,
                                                               launch)
