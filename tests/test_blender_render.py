@@ -149,12 +149,12 @@ def test_sampling_settings_reach_the_renderer(bpy_addon, tmp_path):
     scene = open_blend(bpy, CORNELL_BLEND, percentage=25, samples=256, seed=1)
     settings = scene.warptrace
     settings.use_adaptive_sampling = True
-    # A threshold of 0.3 is loose (Cycles' test then allows an error of 1.5, adaptive.py): every pixel stops at
-    # the automatic minimum for it, ceil(16 / 0.3^0.3) = 23 samples, far from 256.
+    # At 32 samples a Cornell box pixel's relative standard error is about 0.1 (benchmarks/levers.py's
+    # relMSE x spp of 0.36 per sample): a threshold of 0.3 stops them all at the minimum, far from 256.
     settings.noise_threshold = 0.3
     render_to_exr(bpy, str(tmp_path / "adaptive.exr"))
     assert last_render["stopped_by"] == "noise_threshold", last_render
-    assert last_render["mean_pixel_samples"] < 32, last_render
+    assert last_render["mean_pixel_samples"] < 64, last_render
 
     settings.use_adaptive_sampling = False
     settings.samples = 8

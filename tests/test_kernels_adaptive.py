@@ -6,14 +6,13 @@ from __future__ import annotations
 import numpy as np
 
 from addon.kernels import Renderer, Scene, render_progressive
-from addon.kernels.adaptive import FLOOR, min_samples
+from addon.kernels.adaptive import AUTO_MIN_SAMPLES, FLOOR
 from tests.analytic_scenes import look_at_camera, plane_under_light
 from tests.stats import z_critical, z_regions_against_exact
 
 
 def test_noise_free_image_stops_at_min_samples(device):
-    """A frame-filling emitter seen directly has no noise: every pixel stops at the automatic minimum (Cycles'
-    64 at threshold 0.01)."""
+    """A frame-filling emitter seen directly has no noise: every pixel stops at the automatic minimum."""
     v = np.array([[-10, 5, -10], [10, 5, -10], [10, 5, 10], [-10, 5, 10]], np.float32)
     scene = Scene(width=16, height=8, camera=look_at_camera((0, 0, 0), (0, 1, 0), aspect=2.0), vertices=v,
                   triangles=[[0, 1, 2], [0, 2, 3]], triangle_material=[0, 0], material_albedo=[[0, 0, 0]],
@@ -21,14 +20,8 @@ def test_noise_free_image_stops_at_min_samples(device):
     with Renderer(scene, device=device, max_bounces=0) as r:
         outcome = render_progressive(r, samples=4096, noise_threshold=0.01)
         assert outcome.stopped_by == "noise_threshold"
-        assert min_samples(0, 0.01) == 64
-        assert np.all(r.film.pixel_samples() == 64)
+        assert np.all(r.film.pixel_samples() == AUTO_MIN_SAMPLES)
         assert np.allclose(r.film.mean(), [0.3, 0.6, 0.9], rtol=1e-6)
-
-
-THRESHOLD = 0.01
-"""For the sphere-light plane at one bounce: its pixels' errors (adaptive.pixel_error / 5) run from 0.005 to
-0.03 at 64 samples and 0.003 to 0.017 at 256, so at 0.01 some stop at the minimum (64) and others go on."""
 
 
 def test_adaptive_render_is_unbiased_and_deterministic(device):
@@ -38,11 +31,11 @@ def test_adaptive_render_is_unbiased_and_deterministic(device):
 
     def render():
         with Renderer(scene, device=device, max_bounces=1, seed=3) as r:
-            render_progressive(r, samples=256, noise_threshold=THRESHOLD)
+            render_progressive(r, samples=256, noise_threshold=0.04)
             return r.film.mean(), r.film.variance_of_mean(), r.film.pixel_samples(), r.film.sum.numpy()
 
     mean, var, counts, sums = render()
-    assert counts.min() >= min_samples(0, THRESHOLD) and len(np.unique(counts)) > 1, np.unique(counts)
+    assert counts.min() >= AUTO_MIN_SAMPLES and len(np.unique(counts)) > 1, np.unique(counts)
     z = z_regions_against_exact(mean, var, expected[..., None])
     worst = max(np.abs(v).max() for v in z.values())
     print(f"\nMEASURED adaptive plane on {device}: samples per pixel {counts.min()}..{counts.max()} "

@@ -77,10 +77,10 @@ def test_adaptive_sampling_across_devices_matches_one_device():
     (checks at fixed counts, on the merged film), so the merged image equals the single-device one."""
     scene, _ = plane_under_light("sphere", size=16)
     with Renderer(scene, device="cpu", max_bounces=2, seed=9, threads=1) as one:
-        render_progressive(one, samples=200, noise_threshold=0.01)
+        render_progressive(one, samples=200, noise_threshold=0.05)
         single, counts = one.film.mean(), one.film.pixel_samples()
     with MultiDeviceRenderer(scene, ["cpu", "cpu"], max_bounces=2, seed=9, threads_per_device=1) as many:
-        render_progressive(many, samples=200, noise_threshold=0.01)
+        render_progressive(many, samples=200, noise_threshold=0.05)
         assert np.array_equal(many.film.pixel_samples(), counts)
         merged = many.film.mean()
     assert counts.min() < counts.max(), "the threshold stopped no pixel early"

@@ -40,12 +40,12 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
         name="Noise Threshold", description="Stop sampling pixels once their noise is below the threshold; with a "
         "time limit, also spend the time on the pixels where a sample lowers the error most", default=True)
     noise_threshold: FloatProperty(
-        name="Noise Threshold", description="Noise level below which a pixel stops sampling, measured as Cycles "
-        "measures it (the same value gives about the same noise; lower is less noisy)", default=0.01,
-        min=0.0001, max=1.0, soft_min=0.001, precision=4)
+        name="Noise Threshold", description="Relative noise (standard error over brightness, brightness floored "
+        "at 0.1) below which a pixel stops sampling", default=0.01, min=0.0001, max=1.0, soft_min=0.001,
+        precision=4)
     adaptive_min_samples: IntProperty(
         name="Min Samples", description="Samples every pixel takes before adaptive sampling may stop it "
-        "(0: automatic, as in Cycles: 64 at threshold 0.01, 32 at 0.1)", default=0, min=0, soft_max=4096)
+        "(0: automatic, 32)", default=0, min=0, soft_max=4096)
     seed: IntProperty(name="Seed", description="Seed of the random numbers; a seed and device give the same "
                       "image every time", default=0, min=0)
     sampling_pattern: EnumProperty(name="Pattern", description="Random number pattern for sampling",
