@@ -1,0 +1,71 @@
+"""The bias of adaptive sampling's early stops: a pixel stops when its own samples look converged, so its
+estimate and its stopping are correlated, and a lenient rule can keep pixels that were lucky.
+
+    .venv/bin/python benchmarks/adaptive_bias.py SCENE.npz --threshold 0.01 --samples 256 --seeds 8
+
+(a scene exported with ``benchmarks/render_blend.py SCENE.blend out --npz SCENE.npz``). Renders the scene with
+``--seeds`` seeds adaptively (``--threshold``, at most ``--samples`` per pixel) and plainly (``--samples``), and
+compares each image with one plain render of ``--ref-samples`` (another seed): the relative difference of the
+image mean and of each of 4 x 4 regions' means, averaged over the seeds, with the standard error of that
+average from the seeds' spread and its z. Unbiased renders give |z| within the normal range (the plain ones
+show what that is); a biased rule gives a mean difference many standard errors from 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from addon.kernels import Renderer, Scene, render_progressive  # noqa: E402
+
+GRID = 4
+
+
+def render(scene: Scene, seed: int, samples: int, threshold: float, bounces: int, device: str):
+    with Renderer(scene, device=device, max_bounces=bounces, seed=seed) as r:
+        render_progressive(r, samples=samples, noise_threshold=threshold)
+        return r.film.mean(), float(r.film.pixel_samples().mean())
+
+
+def region_means(image: np.ndarray) -> np.ndarray:
+    h, w = image.shape[:2]
+    return np.array([image[i * h // GRID:(i + 1) * h // GRID, j * w // GRID:(j + 1) * w // GRID].mean()
+                     for i in range(GRID) for j in range(GRID)])
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("npz")
+    ap.add_argument("--threshold", type=float, default=0.01)
+    ap.add_argument("--samples", type=int, default=256)
+    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--ref-samples", type=int, default=2048)
+    ap.add_argument("--bounces", type=int, default=6)
+    ap.add_argument("--device", default="cpu")
+    args = ap.parse_args(argv)
+    scene = Scene.load_npz(args.npz)
+    ref, _ = render(scene, 10_000, args.ref_samples, 0.0, args.bounces, args.device)
+    for label, threshold in (("adaptive", args.threshold), ("plain", 0.0)):
+        whole, regions, spp = [], [], []
+        for seed in range(args.seeds):
+            image, mean_spp = render(scene, seed, args.samples, threshold, args.bounces, args.device)
+            whole.append(image.mean() / ref.mean() - 1)
+            regions.append(region_means(image) / region_means(ref) - 1)
+            spp.append(mean_spp)
+        whole, regions = np.array(whole), np.array(regions)
+        se = whole.std(ddof=1) / np.sqrt(args.seeds)
+        z = regions.mean(axis=0) / (regions.std(axis=0, ddof=1) / np.sqrt(args.seeds))
+        worst = int(np.argmax(np.abs(z)))
+        print(f"[adaptive_bias] {os.path.basename(args.npz)} {label} (threshold {threshold:g}): "
+              f"{np.mean(spp):.0f} samples per pixel on average; image mean {100 * whole.mean():+.3f} % "
+              f"± {100 * se:.3f} (z {whole.mean() / se:+.1f}); worst of {GRID * GRID} regions "
+              f"{100 * regions.mean(axis=0)[worst]:+.2f} % (z {z[worst]:+.1f})", flush=True)
+
+
+if __name__ == "__main__":
+    main()
