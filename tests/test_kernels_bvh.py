@@ -205,7 +205,8 @@ def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
     expected = brute_force(v, t, origins, dirs)
     points = wp.array(v, dtype=wp.vec3, device="cpu")
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device="cpu")
-    lowers, uppers = wp.empty(len(t), dtype=wp.vec3), wp.empty(len(t), dtype=wp.vec3)
+    # The tree is built and edited on the CPU (whatever Warp's default device), then uploaded to ``device``.
+    lowers, uppers = wp.empty(len(t), dtype=wp.vec3, device="cpu"), wp.empty(len(t), dtype=wp.vec3, device="cpu")
     wp.launch(bvh_module.triangle_boxes, len(t), [points, indices, lowers, uppers], device="cpu")
     native = wp.Bvh(lowers, uppers, constructor="sah", leaf_size=2)
     head = bvh_module.native_head(native, "cpu")

@@ -143,6 +143,14 @@ def build_box_bvh(lowers: wp.array, uppers: wp.array, builder: str | None = None
     :func:`build_bvh` builds it, laid out as a :class:`FlatBvh` whose ``leaf_triangles`` are the items."""
     device = str(lowers.device)
     num_triangles = lowers.shape[0]
+    if num_triangles == 1:
+        # One item: the tree is a root leaf (its second child empty), whatever the builder. Made here, since
+        # a one-triangle mesh failed tests/test_kernels_bvh.py on CUDA (H100, December 17) through Warp's
+        # device builders, while the CPU's trees of one item read right.
+        nodes = np.zeros((1, 3, 4), np.float32)
+        nodes[0, :, 0], nodes[0, :, 1] = lowers.numpy()[0], uppers.numpy()[0]
+        nodes[0, :, 2:] = EMPTY_BOX
+        return FlatBvh(nodes, np.array([[-1, -1, 1, 0]], np.int32), np.zeros(1, np.int32), 0)
     bvh = wp.Bvh(lowers, uppers, constructor=builder, leaf_size=leaf_size or 4)
     head = native_head(bvh, device)
     if head.num_items != num_triangles or not 0 < head.max_nodes <= max(2 * num_triangles - 1, 1):
