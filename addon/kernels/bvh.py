@@ -295,7 +295,9 @@ def concatenate(trees: list) -> tuple:
 WIDE_BVH = {"cpu": True, "cuda": False}
 """Whether meshes are traced through a wide tree (:class:`WideBvh`) rather than the binary one, per kind of
 device. On the CPU the wide tree traces 1.15-1.35 x as many rays per second, same hits (benchmarks/
-bvh2_experiment.py, this 2-core VM); on CUDA it is not measured yet, so the binary tree stays there."""
+bvh2_experiment.py, this 2-core VM). On CUDA the binary tree is faster on every bench scene (H100, 1024², 256
+spp, ``render_npz.py --bvh binary wide``, M samples/s: cornell 243 / 178, sun_room 103 / 65, many_lights 292 /
+238, million 288 / 261): the wide traversal's sorted stack lives in local memory there."""
 
 
 def uses_wide_bvh(device) -> bool:
