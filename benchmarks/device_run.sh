@@ -30,11 +30,13 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
 case "${1:-tests}" in
 session)
   python3 -c 'import pytest' 2>/dev/null || python3 -m pip install -q --no-index --target /tmp/site .gpu/wheels/*.whl
+  # One pytest process per file, failures reported as they end (-rf --tb=short): a crash in one file (December
+  # 17: a test that launched a CPU kernel on GPU arrays) then loses neither the others nor the failures before it.
   # shellcheck disable=SC2086
-  timeout "${TEST_LIMIT:-240}" python3 -m pytest -q -p no:cacheprovider ${TESTS:-tests/test_kernels_bvh.py \
-    tests/test_kernels_instances.py tests/test_kernels_analytic.py tests/test_sampling_chi2.py \
-    tests/test_kernels_render.py tests/test_kernels_furnace.py} -k cuda 2>&1 | tee "$OUT/pytest.log" \
-    | grep -E "passed|failed|Error" | tail -n 20
+  timeout "${TEST_LIMIT:-240}" bash -c 'for f in "$@"; do python3 -m pytest -q -p no:cacheprovider -rf \
+    --tb=short "$f" -k cuda; done' _ ${TESTS:-tests/test_kernels_bvh.py tests/test_kernels_instances.py \
+    tests/test_kernels_analytic.py tests/test_sampling_chi2.py tests/test_kernels_render.py \
+    tests/test_kernels_furnace.py} 2>&1 | tee "$OUT/pytest.log" | grep -E "passed|failed|Error|FAILED" | tail -n 30
   for s in ${SCENES:-.gpu/bench/cornell.npz .gpu/bench/instanced.npz .gpu/bench/many_lights.npz .gpu-big/million.npz}; do
     [ -f "$s" ] && timeout "${RENDER_LIMIT:-120}" python3 benchmarks/render_npz.py "$s" --device cuda:0 --samples 256 \
       --size 1024 --bvh binary wide --json "$OUT/widths.jsonl" 2>&1 | grep -E "samples/s|Error"
