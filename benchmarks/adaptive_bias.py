@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene, render_progressive  # noqa: E402
+from tests.stats import regions  # noqa: E402
 
 GRID = 4
 
@@ -33,9 +34,8 @@ def render(scene: Scene, seed: int, samples: int, threshold: float, bounces: int
 
 
 def region_means(image: np.ndarray) -> np.ndarray:
-    h, w = image.shape[:2]
-    return np.array([image[i * h // GRID:(i + 1) * h // GRID, j * w // GRID:(j + 1) * w // GRID].mean()
-                     for i in range(GRID) for j in range(GRID)])
+    """The whole image's mean, then each of the GRID x GRID regions' (tests/stats.regions)."""
+    return np.array([image[ys, xs].mean() for _, (ys, xs) in regions(image.shape[0], image.shape[1], GRID)])
 
 
 def main(argv=None) -> None:
@@ -49,22 +49,21 @@ def main(argv=None) -> None:
     ap.add_argument("--device", default="cpu")
     args = ap.parse_args(argv)
     scene = Scene.load_npz(args.npz)
-    ref, _ = render(scene, 10_000, args.ref_samples, 0.0, args.bounces, args.device)
+    ref_means = region_means(render(scene, 10_000, args.ref_samples, 0.0, args.bounces, args.device)[0])
     for label, threshold in (("adaptive", args.threshold), ("plain", 0.0)):
-        whole, regions, spp = [], [], []
+        rel, spp = [], []
         for seed in range(args.seeds):
             image, mean_spp = render(scene, seed, args.samples, threshold, args.bounces, args.device)
-            whole.append(image.mean() / ref.mean() - 1)
-            regions.append(region_means(image) / region_means(ref) - 1)
+            rel.append(region_means(image) / ref_means - 1)
             spp.append(mean_spp)
-        whole, regions = np.array(whole), np.array(regions)
-        se = whole.std(ddof=1) / np.sqrt(args.seeds)
-        z = regions.mean(axis=0) / (regions.std(axis=0, ddof=1) / np.sqrt(args.seeds))
-        worst = int(np.argmax(np.abs(z)))
+        rel = np.array(rel)  # (seeds, 1 + GRID²): the whole image, then the regions
+        mean, se = rel.mean(axis=0), rel.std(axis=0, ddof=1) / np.sqrt(args.seeds)
+        z = mean / se
+        worst = 1 + int(np.argmax(np.abs(z[1:])))
         print(f"[adaptive_bias] {os.path.basename(args.npz)} {label} (threshold {threshold:g}): "
-              f"{np.mean(spp):.0f} samples per pixel on average; image mean {100 * whole.mean():+.3f} % "
-              f"± {100 * se:.3f} (z {whole.mean() / se:+.1f}); worst of {GRID * GRID} regions "
-              f"{100 * regions.mean(axis=0)[worst]:+.2f} % (z {z[worst]:+.1f})", flush=True)
+              f"{np.mean(spp):.0f} samples per pixel on average; image mean {100 * mean[0]:+.3f} % "
+              f"± {100 * se[0]:.3f} (z {z[0]:+.1f}); worst of {GRID * GRID} regions "
+              f"{100 * mean[worst]:+.2f} % (z {z[worst]:+.1f})", flush=True)
 
 
 if __name__ == "__main__":

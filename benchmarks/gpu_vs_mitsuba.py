@@ -27,9 +27,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from addon.kernels import Renderer, Scene, bvh  # noqa: E402
 from addon.kernels.device import init_warp  # noqa: E402
-from addon.kernels.features import splits_lights  # noqa: E402
 from addon.kernels.integrator import DEFAULT_CUDA_LAUNCH, CudaLaunch  # noqa: E402
-from benchmarks.levers import lever  # noqa: E402
+from benchmarks.levers import lever, split_tree_applies  # noqa: E402
 from benchmarks.metrics import rel_mse  # noqa: E402
 
 
@@ -106,9 +105,9 @@ def main(argv=None) -> None:
         scene = prepared(path, args.size)
         ref, ref_s, _, _ = warptrace_render(scene, args.ref_spp, args.bounces, args.device, 99, "SOBOL_BURLEY")
         print(f"[gpu_vs_mitsuba] {name}: reference {args.ref_spp} spp in {ref_s:.1f} s", flush=True)
+        choices = [k for k in args.light_choice if k == "split" or split_tree_applies(scene)]
+        layout = "wide" if bvh.uses_wide_bvh(args.device) else "binary"
         for spp in args.spp:
-            # The tree choice applies where lights are split and there are two or more (levers.py's rule).
-            choices = [k for k in args.light_choice if k == "split" or (splits_lights(scene) and len(scene.lights) > 1)]
             for pattern, launch, choice in [(p, CudaLaunch.parse(c), k) for p in args.patterns for c in args.launch
                                             for k in choices]:
                 with lever("split_tree", choice == "split"):
@@ -116,7 +115,7 @@ def main(argv=None) -> None:
                                                               launch)
                 e = rel_mse(img, ref)
                 rows.append({"scene": name, "renderer": f"warptrace {pattern}", "cuda_launch": str(launch),
-                             "bvh": "wide" if bvh.uses_wide_bvh(args.device) else "binary", "light_choice": choice, "spp": spp, "seconds": secs,
+                             "bvh": layout, "light_choice": choice, "spp": spp, "seconds": secs,
                              "first_render_s": setup, "rel_mse": e, "efficiency": 1 / (e * secs),
                              "msamples_per_s": scene.width * scene.height * spp / secs / 1e6,
                              "grays_per_s": rays / secs / 1e9})

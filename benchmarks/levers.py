@@ -62,6 +62,11 @@ def export(name: str):
     return export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog()), bpy.context.scene.warptrace.max_bounces
 
 
+def split_tree_applies(scene) -> bool:
+    """The ``split_tree`` lever compares something only where two or more light objects are split."""
+    return features.splits_lights(scene) and len(scene.lights) > 1
+
+
 @contextmanager
 def lever(name: str, on: bool):
     """Switch one lever for the renders inside (features are chosen per scene; these turn a choice off)."""
@@ -157,7 +162,7 @@ def main(argv=None) -> None:
             rows.append({"scene": name, "lever": "raw_rays_per_s_1_thread", "value": rate})
         base = features.features_of(scene)
         for name_, applies in (("sobol", True), ("split", base.split_lights),
-                               ("split_tree", base.split_lights and len(scene.lights) > 1), ("tree", base.tree_lights),
+                               ("split_tree", split_tree_applies(scene)), ("tree", base.tree_lights),
                                ("adaptive", True), ("leaf", True), ("wide", True)):
             if not applies or (args.levers and name_ not in args.levers):
                 continue

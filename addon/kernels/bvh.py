@@ -144,13 +144,10 @@ def build_box_bvh(lowers: wp.array, uppers: wp.array, builder: str | None = None
     device = str(lowers.device)
     num_triangles = lowers.shape[0]
     if num_triangles == 1:
-        # One item: the tree is a root leaf (its second child empty), whatever the builder. Made here, since
-        # a one-triangle mesh failed tests/test_kernels_bvh.py on CUDA (H100, December 17) through Warp's
-        # device builders, while the CPU's trees of one item read right.
-        nodes = np.zeros((1, 3, 4), np.float32)
-        nodes[0, :, 0], nodes[0, :, 1] = lowers.numpy()[0], uppers.numpy()[0]
-        nodes[0, :, 2:] = EMPTY_BOX
-        return FlatBvh(nodes, np.array([[-1, -1, 1, 0]], np.int32), np.zeros(1, np.int32), 0)
+        # One item: the tree is a root leaf, whatever the builder, so it is made here without one. A
+        # one-triangle mesh failed tests/test_kernels_bvh.py on CUDA (H100, December 17; the run lost the
+        # message), where the CPU's one-item trees read right.
+        return root_leaf(lowers.numpy()[0], uppers.numpy()[0], 0, 1, np.zeros(1, np.int32))
     bvh = wp.Bvh(lowers, uppers, constructor=builder, leaf_size=leaf_size or 4)
     head = native_head(bvh, device)
     if head.num_items != num_triangles or not 0 < head.max_nodes <= max(2 * num_triangles - 1, 1):
@@ -203,6 +200,16 @@ def _reachable(leaf: np.ndarray, a: np.ndarray, b: np.ndarray, root: int) -> tup
     return seen, depth
 
 
+def root_leaf(lower: np.ndarray, upper: np.ndarray, first: int, count: int, leaf_triangles: np.ndarray) -> FlatBvh:
+    """A tree whose root is one leaf (``count`` slots from ``first``, in the box lower-upper): one node whose
+    second child is empty."""
+    nodes = np.zeros((1, 3, 4), np.float32)
+    nodes[0, :, 0], nodes[0, :, 1] = lower, upper
+    nodes[0, :, 2:] = EMPTY_BOX
+    children = np.array([[-int(first) - 1, -1, int(count), 0]], np.int32)
+    return FlatBvh(nodes, children, leaf_triangles.astype(np.int32), 0)
+
+
 def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int, num_triangles: int,
             warp_depth: int) -> FlatBvh:
     """Warp's node halves (n, 4) uint32 as a FlatBvh: its inner nodes in Warp's order, the root moved first.
@@ -246,12 +253,8 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     ref[leaves] = -a[leaves] - 1
     count = np.zeros(n, np.int32)
     count[leaves] = counts
-    if not len(inner):  # the root is a leaf: one node whose second child is empty
-        nodes = np.zeros((1, 3, 4), np.float32)
-        nodes[0, :, 0], nodes[0, :, 1] = box_lo[root], box_hi[root]
-        nodes[0, :, 2:] = EMPTY_BOX
-        children = np.array([[ref[root], -1, count[root], 0]], np.int32)
-        return FlatBvh(nodes, children, prims.astype(np.int32), 0)
+    if not len(inner):
+        return root_leaf(box_lo[root], box_hi[root], a[root], count[root], prims)
     first = np.flatnonzero(inner == root)[0]
     inner[[0, first]] = inner[[first, 0]]
     ref[inner] = np.arange(len(inner), dtype=np.int32)
