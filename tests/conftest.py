@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+from dataclasses import dataclass
 
 import pytest
 
@@ -36,3 +38,41 @@ def bpy_addon():
     if not hasattr(bpy.types.Scene, "warptrace"):
         addon.register()
     yield bpy
+
+
+def missing_cli_piece(reason: str):
+    """Skip a test of the real blender binary for a missing piece, with the reason; in CI
+    (WARPTRACE_REQUIRE_CLI=1, where .ci/run installs every piece) fail instead."""
+    if os.environ.get("WARPTRACE_REQUIRE_CLI") == "1":
+        pytest.fail(reason)
+    print(f"\nskipped: {reason}")
+    pytest.skip(reason)
+
+
+@dataclass
+class BlenderBinary:
+    path: str
+    pythonpath: str
+    """Where Blender's own Python finds numpy and warp-lang (.blender-py)."""
+    env: dict
+    """The environment to run it in: warptrace as a user add-on (BLENDER_USER_SCRIPTS), PYTHONPATH set."""
+
+
+@pytest.fixture
+def blender_binary(tmp_path) -> BlenderBinary:
+    """A real Blender (Debian's 3.4.1) with warptrace installed as a user add-on in ``tmp_path``.
+
+    Blender's own Python has no numpy or Warp; they come from a folder on PYTHONPATH (``make
+    .blender-py/ready`` installs them there, or set WARPTRACE_BLENDER_PYTHONPATH)."""
+    blender = os.environ.get("BLENDER") or shutil.which("blender")
+    if not blender:
+        missing_cli_piece("no 'blender' binary on PATH (apt-get install blender, or set BLENDER)")
+    pythonpath = os.environ.get("WARPTRACE_BLENDER_PYTHONPATH", os.path.join(ROOT, ".blender-py"))
+    if not os.path.isdir(os.path.join(pythonpath, "warp")):
+        missing_cli_piece(f"no numpy and warp-lang for Blender's Python in {pythonpath} "
+                          "(run 'make .blender-py/ready')")
+    scripts = tmp_path / "scripts"
+    (scripts / "addons").mkdir(parents=True)
+    os.symlink(os.path.join(ROOT, "addon"), scripts / "addons" / "warptrace")
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(scripts), PYTHONPATH=pythonpath, PYTHONUNBUFFERED="1")
+    return BlenderBinary(blender, pythonpath, env)

@@ -1,16 +1,14 @@
 """The command line with a real Blender binary (Debian's 3.4.1):
 ``blender -b scene.blend --addons warptrace -E WARPTRACE -o OUT -f 1``.
 
-Blender's own Python has no numpy or Warp; they come from a folder on PYTHONPATH (``make .blender-py/ready``
-installs them there, or set WARPTRACE_BLENDER_PYTHONPATH). Skipped, with the reason, where there is no
-``blender``; CI installs it and sets WARPTRACE_REQUIRE_CLI=1, so there a missing piece fails instead.
+The binary and its environment come from conftest's ``blender_binary``: skipped, with the reason, where there
+is no ``blender``; CI installs it and sets WARPTRACE_REQUIRE_CLI=1, so there a missing piece fails instead.
 """
 
 from __future__ import annotations
 
 import os
 import re
-import shutil
 import signal
 import subprocess
 
@@ -21,36 +19,17 @@ pytest.importorskip("OpenEXR")
 
 from support.exr import read_exr  # noqa: E402
 from support.stats import assert_agrees
-from tests.conftest import CORNELL_BLEND, CORNELL_REF, ROOT
+from tests.conftest import CORNELL_BLEND, CORNELL_REF
 
 SETUP = ("import bpy; s = bpy.context.scene; s.render.resolution_percentage = 25; s.warptrace.samples = 128; "
          "s.warptrace.seed = 11; s.render.image_settings.file_format = 'OPEN_EXR'; "
          "s.render.image_settings.color_depth = '32'")
 
 
-def _missing(reason: str):
-    if os.environ.get("WARPTRACE_REQUIRE_CLI") == "1":
-        pytest.fail(reason)
-    print(f"\nskipped: {reason}")
-    pytest.skip(reason)
-
-
-def blender_command(tmp_path, setup: str, blend: str = CORNELL_BLEND) -> tuple[list[str], dict]:
-    """The README's command line for ``blend`` (the Cornell box), with ``setup`` run first, and its
-    environment."""
-    blender = os.environ.get("BLENDER") or shutil.which("blender")
-    if not blender:
-        _missing("no 'blender' binary on PATH (apt-get install blender, or set BLENDER)")
-    pythonpath = os.environ.get("WARPTRACE_BLENDER_PYTHONPATH", os.path.join(ROOT, ".blender-py"))
-    if not os.path.isdir(os.path.join(pythonpath, "warp")):
-        _missing(f"no numpy and warp-lang for Blender's Python in {pythonpath} (run 'make .blender-py/ready')")
-    scripts = tmp_path / "scripts"
-    (scripts / "addons").mkdir(parents=True)
-    os.symlink(os.path.join(ROOT, "addon"), scripts / "addons" / "warptrace")
-    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(scripts), PYTHONPATH=pythonpath, PYTHONUNBUFFERED="1")
-    cmd = [blender, "-b", blend, "--addons", "warptrace", "--python-expr", setup,
-           "-E", "WARPTRACE", "-o", str(tmp_path / "out_"), "-f", "1"]
-    return cmd, env
+def blender_command(blender, tmp_path, setup: str, blend: str = CORNELL_BLEND) -> list[str]:
+    """The README's command line for ``blend`` (the Cornell box), with ``setup`` run first."""
+    return [blender.path, "-b", blend, "--addons", "warptrace", "--python-expr", setup,
+            "-E", "WARPTRACE", "-o", str(tmp_path / "out_"), "-f", "1"]
 
 
 def read_rgba(path) -> np.ndarray:
@@ -63,9 +42,9 @@ def cycles_reference() -> np.ndarray:
     return np.stack([ch[c] for c in "RGB"], axis=-1)
 
 
-def test_blender_command_line_renders_the_cornell_box(tmp_path):
-    cmd, env = blender_command(tmp_path, SETUP)
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+def test_blender_command_line_renders_the_cornell_box(tmp_path, blender_binary):
+    cmd = blender_command(blender_binary, tmp_path, SETUP)
+    proc = subprocess.run(cmd, env=blender_binary.env, capture_output=True, text=True, timeout=900)
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log
     assert "engine not found" not in log.lower(), log
@@ -78,13 +57,13 @@ def test_blender_command_line_renders_the_cornell_box(tmp_path):
     assert_agrees(image[..., :3], cycles_reference(), grid=4, what="Blender 3.4 command line vs Cycles")
 
 
-def test_blender_command_line_renders_a_file_saved_for_video(tmp_path):
+def test_blender_command_line_renders_a_file_saved_for_video(tmp_path, blender_binary):
     """``-f 1`` of a file whose output is a video (FFmpeg, Matroska): Blender encodes the frame warptrace
     rendered."""
     video = os.path.join(os.path.dirname(CORNELL_BLEND), "hard", "video_output.blend")
     setup = "import bpy; s = bpy.context.scene; s.render.resolution_percentage = 25; s.warptrace.samples = 8"
-    cmd, env = blender_command(tmp_path, setup, video)
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    cmd = blender_command(blender_binary, tmp_path, setup, video)
+    proc = subprocess.run(cmd, env=blender_binary.env, capture_output=True, text=True, timeout=900)
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "Traceback" not in log, log
     assert "Warp Trace: 8 samples" in log, log
@@ -99,13 +78,14 @@ CANCEL_SETUP = SETUP.replace("s.warptrace.samples = 128", "s.warptrace.samples =
     "bpy.data.images['Render Result'].save_render(filepath=PARTIAL)")
 
 
-def test_break_during_a_command_line_render_keeps_the_partial_image(tmp_path):
+def test_break_during_a_command_line_render_keeps_the_partial_image(tmp_path, blender_binary):
     """Blender's break flag (what Esc sets in the UI; SIGINT sets it in background mode) stops the render
     part-way: the engine stops at its next pass and returns the partial image, with no error."""
     partial = tmp_path / "partial.exr"
-    cmd, env = blender_command(tmp_path, f"PARTIAL = {str(partial)!r}; " + CANCEL_SETUP)
+    cmd = blender_command(blender_binary, tmp_path, f"PARTIAL = {str(partial)!r}; " + CANCEL_SETUP)
     cmd = cmd[:cmd.index("-E")]  # the script renders; no -f
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(cmd, env=blender_binary.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
     lines = []
     try:
         for line in proc.stdout:

@@ -34,8 +34,22 @@ def render(engine, depsgraph) -> None:
         engine.report({"ERROR"}, f"Warp Trace: render failed: {type(e).__name__}: {e}")
 
 
+def sample_subset(settings) -> tuple[int, int]:
+    """(first sample index, number of samples) this render takes: all Samples, or with Sample Subset on the
+    part of them from Offset, Length long (as Cycles clips it to Samples)."""
+    if not settings.use_sample_subset:
+        return 0, settings.samples
+    first = settings.sample_offset
+    return first, max(0, min(first + settings.sample_subset_length, settings.samples) - first)
+
+
 def _render(engine, depsgraph) -> None:
     settings = depsgraph.scene_eval.warptrace
+    first_sample, samples = sample_subset(settings)
+    if samples == 0:
+        engine.report({"ERROR"}, f"Warp Trace: the Sample Subset's offset ({first_sample}) is not below Samples "
+                                 f"({settings.samples}): no sample to render")
+        return
     log = ErrorLog()
     engine.update_stats("", "Warp Trace | Exporting scene")
     try:
@@ -58,11 +72,11 @@ def _render(engine, depsgraph) -> None:
     cache = persistent_geometry(engine, depsgraph.scene_eval.render.use_persistent_data and len(devices) == 1)
     if len(devices) > 1:
         renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed,
-                                       pattern=settings.sampling_pattern)
+                                       pattern=settings.sampling_pattern, sample_offset=first_sample)
     else:
         renderer, warning = create_renderer(scene, devices[0], max_bounces=settings.max_bounces,
                                             seed=settings.seed, pattern=settings.sampling_pattern,
-                                            geometry_cache=cache)
+                                            geometry_cache=cache, sample_offset=first_sample)
         if warning:
             log.warn(warning)
             device_name = describe_device(renderer.device)
@@ -70,7 +84,7 @@ def _render(engine, depsgraph) -> None:
         for message in renderer.warnings:
             log.warn(message)
         log.report_to(engine)
-        outcome = _render_passes(engine, renderer, settings, device_name)
+        outcome = _render_passes(engine, renderer, settings, device_name, first_sample, samples)
         last_render.clear()
         mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
@@ -83,8 +97,10 @@ def _render(engine, depsgraph) -> None:
         adaptive = f" (adaptive: {mean_samples:.1f} per pixel on average)" if settings.use_adaptive_sampling else ""
         ending = {"cancel": " (cancelled)", "noise_threshold": " (every pixel below the noise threshold)"}
         kept = " (BVHs kept from the last render: Persistent Data)" if last_render["reused_geometry"] else ""
-        engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples{adaptive} in {outcome.seconds:.2f} s "
-                                f"on {device_name}" + ending.get(outcome.stopped_by, "") + kept)
+        subset = f" (samples {first_sample} to {first_sample + outcome.samples_done - 1} of {settings.samples})" \
+            if settings.use_sample_subset else ""
+        engine.report({"INFO"}, f"Warp Trace: {outcome.samples_done} samples{subset}{adaptive} in "
+                                f"{outcome.seconds:.2f} s on {device_name}" + ending.get(outcome.stopped_by, "") + kept)
     finally:
         renderer.close()
 
@@ -101,26 +117,41 @@ def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
     return cache
 
 
-def _render_passes(engine, renderer, settings, device_name):
+def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int):
     # begin_result's rectangle is relative to the render region (Blender's border), which the film covers.
     width, height = renderer.region[2], renderer.region[3]
     result = engine.begin_result(0, 0, width, height)
     combined = result.layers[0].passes["Combined"]
-    total = settings.samples
 
     def on_update(progress):
         compat.write_pass(combined, renderer.film.rgba())
         engine.update_result(result)
         engine.update_progress(progress.fraction)
-        engine.update_stats("", f"Warp Trace | Sample {progress.samples_done}/{total} | "
+        engine.update_stats("", f"Warp Trace | Sample {progress.samples_done}/{samples} | "
                                 f"{progress.elapsed:.1f} s | {device_name}")
 
     try:
         outcome = render_progressive(
-            renderer, total, settings.time_limit, on_update=on_update, should_stop=engine.test_break,
+            renderer, samples, settings.time_limit, on_update=on_update, should_stop=engine.test_break,
             update_interval=UPDATE_INTERVAL,
             noise_threshold=settings.noise_threshold if settings.use_adaptive_sampling else 0.0,
             adaptive_min_samples=settings.adaptive_min_samples)
     finally:
         engine.end_result(result)
+    # Metadata goes on the frame's whole result (as Cycles stamps its own), which is what Blender saves.
+    whole = engine.get_result()
+    for key, value in render_metadata(settings, first_sample, outcome).items():
+        whole.stamp_data_add_field(key, value)
     return outcome
+
+
+def render_metadata(settings, first_sample: int, outcome) -> dict[str, str]:
+    """What a render writes into its image's metadata (an EXR's header, as Cycles writes "cycles.*" fields):
+    which samples of which sequence it holds, so that tools/merge_chunks.py can add subsets of one frame."""
+    threshold = settings.noise_threshold if settings.use_adaptive_sampling else 0.0
+    return {
+        "warptrace.sample_offset": str(first_sample), "warptrace.samples": str(outcome.samples_done),
+        "warptrace.samples_total": str(settings.samples), "warptrace.seed": str(settings.seed),
+        "warptrace.pattern": settings.sampling_pattern, "warptrace.max_bounces": str(settings.max_bounces),
+        "warptrace.noise_threshold": f"{threshold:g}", "warptrace.stopped_by": outcome.stopped_by,
+    }

@@ -46,6 +46,14 @@ class WarptraceRenderSettings(bpy.types.PropertyGroup):
     adaptive_min_samples: IntProperty(
         name="Min Samples", description="Samples every pixel takes before adaptive sampling may stop it "
         "(0: automatic, 32)", default=0, min=0, soft_max=4096)
+    use_sample_subset: BoolProperty(
+        name="Sample Subset", description="Render only the samples from Offset to Offset + Length of the Samples "
+        "above (as Cycles' Sample Subset): machines of a render farm render disjoint subsets of one frame with the "
+        "same seed, and tools/merge_chunks.py adds them into the image one machine would make", default=False)
+    sample_offset: IntProperty(name="Offset", description="0-based index of the first sample to render",
+                               default=0, min=0, max=1 << 24)
+    sample_subset_length: IntProperty(name="Length", description="Number of samples in this subset",
+                                      default=2048, min=1, max=1 << 24)
     seed: IntProperty(name="Seed", description="Seed of the random numbers; a seed and device give the same "
                       "image every time", default=0, min=0)
     sampling_pattern: EnumProperty(name="Pattern", description="Random number pattern for sampling",

@@ -50,6 +50,22 @@ class RENDER_PT_warptrace_sampling(WarptracePanel, bpy.types.Panel):
         sub.prop(settings, "adaptive_min_samples")
 
 
+class RENDER_PT_warptrace_sample_subset(WarptracePanel, bpy.types.Panel):
+    """Cycles' Sampling > Advanced > Sample Subset: a checkbox in the header, offset and length below."""
+
+    bl_label = "Sample Subset"
+    bl_parent_id = "RENDER_PT_warptrace_sampling"
+    bl_options = {"DEFAULT_CLOSED"}
+    PROPS = ("sample_offset", "sample_subset_length")
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.warptrace, "use_sample_subset", text="")
+
+    def draw(self, context):
+        self.layout.active = context.scene.warptrace.use_sample_subset
+        super().draw(context)
+
+
 class RENDER_PT_warptrace_light_paths(WarptracePanel, bpy.types.Panel):
     bl_label = "Light Paths"
     PROPS = ("max_bounces",)
@@ -76,8 +92,8 @@ class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
         self.layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
 
 
-PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_light_paths, RENDER_PT_warptrace_film,
-          RENDER_PT_warptrace_device)
+PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_sample_subset, RENDER_PT_warptrace_light_paths,
+          RENDER_PT_warptrace_film, RENDER_PT_warptrace_device)
 
 _made_compatible: list = []
 

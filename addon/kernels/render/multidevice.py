@@ -82,7 +82,7 @@ class MultiDeviceRenderer:
 
     def __init__(self, scene: Scene, devices: Sequence[str], max_bounces: int = 8, seed: int = 0,
                  threads_per_device: int | None = None, pattern: str = "SOBOL_BURLEY",
-                 options: RenderOptions = DEFAULT_OPTIONS):
+                 options: RenderOptions = DEFAULT_OPTIONS, sample_offset: int = 0):
         self.renderers = [Renderer(scene, device=d, max_bounces=max_bounces, seed=seed,
                                    threads=threads_per_device, pattern=pattern, options=options) for d in devices]
         self.devices = list(devices)
@@ -94,7 +94,8 @@ class MultiDeviceRenderer:
         self.seconds_per_sample = np.zeros(len(devices))
         """Measured per device, for the next split (0 until measured: an even split)."""
         self._pool = ThreadPoolExecutor(len(devices))
-        self._next_sample = 0
+        self._next_sample = max(0, int(sample_offset))
+        """The next sample index to hand out (a render farm's subset starts past 0)."""
 
     def add_samples(self, count: int) -> None:
         if count <= 0:

@@ -35,12 +35,15 @@ class Renderer:
 
     def __init__(self, scene: Scene, device: str = "cpu", max_bounces: int = 8, seed: int = 0,
                  threads: int | None = None, pattern: str = "SOBOL_BURLEY",
-                 options: RenderOptions = DEFAULT_OPTIONS, geometry_cache: GeometryCache | None = None):
+                 options: RenderOptions = DEFAULT_OPTIONS, geometry_cache: GeometryCache | None = None,
+                 sample_offset: int = 0):
         init_warp()
         self.scene, self.warnings = sanitize_scene(scene)
         self.device = device
         self.max_bounces = max(0, int(max_bounces))
         self.seed = int(seed)
+        self.sample_offset = max(0, int(sample_offset))
+        """Index of the first sample this renderer takes in each pixel (a render farm's subset of a frame)."""
         self.options = options
         self.gpu = wp.get_device(device).is_cuda
         self.features = features_of(self.scene, pattern, device, options)
@@ -91,12 +94,12 @@ class Renderer:
 
     def add_samples(self, count: int, first: int | None = None) -> None:
         """Take ``count`` more samples in every active pixel (blocks until they are on the film): by default
-        each pixel's next sample indices (from its own count); ``first`` chooses them, the same for every pixel
-        (a chunk of a frame split between devices, whose pixels all have the same count)."""
+        each pixel's next sample indices (``sample_offset`` + its own count); ``first`` chooses them, the same
+        for every pixel (a chunk of a frame split between devices, whose pixels all have the same count)."""
         if count <= 0:
             return
         if first is None:
-            base, first = self.film.counts, 0
+            base, first = self.film.counts, self.sample_offset
         else:
             if self._zero_base is None:
                 self._zero_base = wp.zeros(self.region[2] * self.region[3], dtype=wp.int32, device=self.device)
@@ -140,12 +143,12 @@ def is_out_of_memory(error: BaseException) -> bool:
 
 def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int = 0,
                     pattern: str = "SOBOL_BURLEY", options: RenderOptions = DEFAULT_OPTIONS,
-                    geometry_cache: GeometryCache | None = None) -> tuple[Renderer, str | None]:
+                    geometry_cache: GeometryCache | None = None, sample_offset: int = 0) -> tuple[Renderer, str | None]:
     """A Renderer on ``device``; if a GPU runs out of memory for this scene, one on the CPU instead, with a
     warning that says so (a render should not fail because the GPU is too small for it)."""
     try:
         return Renderer(scene, device=device, max_bounces=max_bounces, seed=seed, pattern=pattern, options=options,
-                        geometry_cache=geometry_cache), None
+                        geometry_cache=geometry_cache, sample_offset=sample_offset), None
     except RuntimeError as e:
         if not (wp.get_device(device).is_cuda and is_out_of_memory(e)):
             raise
@@ -154,6 +157,6 @@ def create_renderer(scene: Scene, device: str, max_bounces: int = 8, seed: int =
         geometry_cache.clear()
     gc.collect()  # give back what the failed upload allocated before the CPU copy is made
     renderer = Renderer(scene, device="cpu", max_bounces=max_bounces, seed=seed, pattern=pattern, options=options,
-                        geometry_cache=geometry_cache)
+                        geometry_cache=geometry_cache, sample_offset=sample_offset)
     return renderer, (f"the GPU ({name}) ran out of memory for this scene: rendering on the CPU instead "
                       "(set Device to CPU to skip the GPU)")
