@@ -34,3 +34,37 @@ def open_blend(bpy, path: str, percentage: int = 100, samples: int | None = None
     scene.warptrace.seed = seed
     scene.warptrace.device = "AUTO"
     return scene
+
+
+def orthographic_stage(bpy, span: float, pixels: int):
+    """The current (new) file's scene seen straight down by an orthographic camera over ``span`` x ``span``
+    units around the origin, at ``pixels`` x ``pixels``, in a black world: the stage of the tests that compare
+    emissive quads (or points) with Cycles without noise."""
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = span
+    cam.location = (0.0, 0.0, 10.0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    scene.render.resolution_x = scene.render.resolution_y = pixels
+    scene.render.resolution_percentage = 100
+    scene.world = None
+    return scene
+
+
+def render_cycles_and_warptrace(bpy, folder, cycles_samples: int, samples: int, filter_type: str = "BOX",
+                                filter_width: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The current scene rendered by Cycles (support.cycles, 1 bounce) and by warptrace (adaptive sampling
+    off), both with the same pixel filter: their (H, W, 3) images, top row first."""
+    from support.cycles import configure_cycles
+
+    scene = bpy.context.scene
+    configure_cycles(scene, samples=cycles_samples, bounces=1, seed=0, pixel_filter=filter_type,
+                     filter_width=filter_width)
+    cycles = render_to_exr(bpy, os.path.join(str(folder), "cycles.exr"), engine="CYCLES")[..., :3]
+    scene.render.engine = "WARPTRACE"
+    settings = scene.warptrace
+    settings.samples, settings.max_bounces, settings.noise_threshold = samples, 1, 0.0
+    settings.pixel_filter_type, settings.filter_width = filter_type, filter_width
+    return cycles, render_to_exr(bpy, os.path.join(str(folder), "warptrace.exr"))[..., :3]

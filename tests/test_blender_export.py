@@ -299,8 +299,9 @@ def test_world_points_project_to_their_pixels(bpy_addon, name):
 
 
 def test_curves_text_surfaces_and_metaballs_drawn_once_as_their_meshes(bpy_addon):
-    """Each non-mesh object is drawn once, with the triangles Blender's own conversion to a mesh gives; point
-    clouds and hair curves, which warptrace does not draw, are named in one warning each."""
+    """Each non-mesh object is drawn once, with the triangles Blender's own conversion to a mesh gives; hair
+    curves, which warptrace does not draw, are named in one warning (an empty point cloud draws nothing:
+    point clouds are spheres, test_blender_points.py)."""
     bpy = bpy_addon
     from blend_scenes import builders
 
@@ -344,4 +345,4 @@ def test_curves_text_surfaces_and_metaballs_drawn_once_as_their_meshes(bpy_addon
     assert all(expected[n] > 0 for n in names), expected
     assert drawn == expected, "each object drawn once, as its mesh"
     undrawn = [m for m in log.messages if "is not drawn" in m]
-    assert len(undrawn) == hasattr(bpy.data, "pointclouds") + hasattr(bpy.data, "hair_curves"), log.messages
+    assert len(undrawn) == hasattr(bpy.data, "hair_curves"), log.messages

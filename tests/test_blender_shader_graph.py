@@ -17,7 +17,7 @@ pytest.importorskip("bpy")
 import numpy as np  # noqa: E402
 
 from blend_scenes.builders import group_socket  # noqa: E402
-from support.blender import render_to_exr  # noqa: E402
+from support.blender import orthographic_stage, render_to_exr  # noqa: E402
 
 QUAD_PIXELS = 6
 """Pixels across one quad's cell; the quad fills the middle 0.8 of it, and the middle pixel is read, so that
@@ -298,21 +298,30 @@ LIGHT_CASES = {"light_blackbody": light_blackbody_case, "light_mix": light_mix_c
 with power chosen so that its radiance is the node tree's emission (Cycles: power / (area pi))."""
 
 
+def quad_material(bpy, name: str, build):
+    """A material whose surface is what ``build(node_tree)`` returns: a shader, or a colour or value that an
+    Emission of strength 1 emits."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    result = build(nt)
+    if result.type != "SHADER":
+        emission = node(nt, "ShaderNodeEmission", inputs={"Strength": 1.0})
+        nt.links.new(result, emission.inputs["Color"])
+        result = emission.outputs[0]
+    nt.links.new(result, out.inputs["Surface"])
+    return mat
+
+
 def build_grid(bpy, cases: dict, light_cases: dict):
     """One quad per case on a square grid in front of an orthographic camera, then one area light per light
     case; returns each case's pixel."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
     n = math.ceil(math.sqrt(len(cases) + len(light_cases)))
-    cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
-    cam.data.type = "ORTHO"
-    cam.data.ortho_scale = n
-    cam.location = (0.0, 0.0, 10.0)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
-    scene.render.resolution_x = scene.render.resolution_y = n * QUAD_PIXELS
-    scene.render.resolution_percentage = 100
-    scene.world = None  # black: nothing lights the quads, so each pixel is its quad's emission alone
+    # A black world: nothing lights the quads, so each pixel is its quad's emission alone.
+    scene = orthographic_stage(bpy, n, n * QUAD_PIXELS)
     pixels = {}
     for index, (name, build) in enumerate(cases.items()):
         i, j = index % n, index // n
@@ -322,20 +331,7 @@ def build_grid(bpy, cases: dict, light_cases: dict):
         obj = bpy.data.objects.new(name, mesh)
         obj.location = (i + 0.5 - n / 2, n / 2 - j - 0.5, 0.0)
         scene.collection.objects.link(obj)
-        mat = bpy.data.materials.new(name)
-        mat.use_nodes = True
-        nt = mat.node_tree
-        nt.nodes.clear()
-        out = nt.nodes.new("ShaderNodeOutputMaterial")
-        result = build(nt)
-        if result.type == "SHADER":
-            nt.links.new(result, out.inputs["Surface"])
-        else:
-            emission = nt.nodes.new("ShaderNodeEmission")
-            emission.inputs["Strength"].default_value = 1.0
-            nt.links.new(result, emission.inputs["Color"])
-            nt.links.new(emission.outputs[0], out.inputs["Surface"])
-        mesh.materials.append(mat)
+        mesh.materials.append(quad_material(bpy, name, build))
         pixels[name] = (j * QUAD_PIXELS + QUAD_PIXELS // 2, i * QUAD_PIXELS + QUAD_PIXELS // 2)
     for index, (name, build) in enumerate(light_cases.items(), start=len(cases)):
         i, j = index % n, index // n
@@ -530,7 +526,9 @@ def test_stand_ins_and_odd_graphs_export_with_one_warning_each(bpy_addon):
     assert np.allclose(materials["missing_image"][0], [1.0, 0.0, 1.0]), "a missing image is magenta, as in Cycles"
     said("missing_image", "no image")
     assert np.allclose(materials["float_image"][0], [3.5 / 8.0, 0.25, 0.0], atol=1e-6)
-    said("float_image", "mean colour")
+    # Read per hit (its mean is the constant lights are chosen by): nothing stood in, but the quad has no UV map.
+    assert not [m for m in messages if "material 'float_image'" in m], messages
+    assert any("object 'float_image' lacks a UV map, which its materials read" in m for m in messages), messages
     assert np.allclose(materials["too_many_reroutes"][0], [0.3, 0.3, 0.3])
     said("too_many_reroutes", "cut at")
     assert np.all(np.isfinite(materials["too_deep"][0])) and 0.0 < materials["too_deep"][0][0] < 0.6

@@ -20,6 +20,8 @@ FEATURE_SETS = {
                                         split_lights=True, random_pattern=True, wide_bvh=True),
     "instances_wide": Features(smooth_normals=True, light_objects=True, hittable_lights=True, instances=True,
                                wide_bvh=True),
+    "textures_environment_points": Features(smooth_normals=True, light_objects=True, instances=True, textures=True,
+                                            points=True, environment=True, environment_nee=True),
 }
 
 

@@ -96,12 +96,13 @@ def test_instances_render_as_the_flattened_scene(device):
 def scene_hits(geo: Geometry, inst: InstanceSet, origins: wp.array(dtype=wp.vec3), dirs: wp.array(dtype=wp.vec3),
                instanced: bool, wide: bool, ts: wp.array(dtype=float), shadow: wp.array(dtype=wp.vec2i)):
     i = wp.tid()
-    h = closest_hit(geo, inst, origins[i], dirs[i], 1.0e30, instanced, wide)
+    h = closest_hit(geo, inst, origins[i], dirs[i], 1.0e30, instanced, wide, False)
     ts[i] = wp.where(h.found, h.t, -1.0)
     if h.found:
         # something before a limit just past the hit, nothing before one just short of it
-        shadow[i] = wp.vec2i(wp.where(occluded(geo, inst, origins[i], dirs[i], h.t * 1.001, instanced, wide), 1, 0),
-                             wp.where(occluded(geo, inst, origins[i], dirs[i], h.t * 0.999, instanced, wide), 1, 0))
+        past = occluded(geo, inst, origins[i], dirs[i], h.t * 1.001, instanced, wide, False)
+        short = occluded(geo, inst, origins[i], dirs[i], h.t * 0.999, instanced, wide, False)
+        shadow[i] = wp.vec2i(wp.where(past, 1, 0), wp.where(short, 1, 0))
 
 
 def test_instance_traversal_finds_the_flattened_hits(device):

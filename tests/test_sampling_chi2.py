@@ -1,7 +1,8 @@
 """χ² tests of every sampler the integrator uses, against the pdf functions its MIS weights use: the cosine
 hemisphere, emissive triangles, every light object's shape (rectangle, sphere, soft-falloff disk, ellipse, the
-sun's cone), the light choice by power, the concentric disk of the lens, and the pixel filters' tables. (The
-light tree's choice has its χ² test in test_light_tree.py, the Sobol pattern its own in test_qmc.py.)
+sun's cone), the environment image, the light choice by power, the concentric disk of the lens, and the pixel
+filters' tables. (The light tree's choice has its χ² test in test_light_tree.py, the Sobol pattern its own in
+test_qmc.py.)
 
 Samples and pdf values come from Warp kernels that call the integrator's own ``sample_*`` and ``pdf_*``
 functions, so a change to either that makes them disagree fails here.
@@ -23,6 +24,7 @@ from addon.kernels.lights.emissive_triangles import (
     pdf_emissive_triangle,
     sample_triangle_light,
 )
+from addon.kernels.lights.environment import EnvironmentMap, pdf_environment, sample_environment, upload_environment
 from addon.kernels.lights.light_objects import (
     LightObject,
     intersect_light,
@@ -43,16 +45,17 @@ from addon.kernels.sampling.samplers import (
     sample_discrete_cdf,
 )
 from addon.kernels.sampling.spherical_rectangle import spherical_rect
-from addon.kernels.scene import LIGHT_KINDS, Lights
+from addon.kernels import Camera, Scene
+from addon.kernels.scene import LIGHT_KINDS, Environment, Lights
 from addon.kernels.scene.validate import triangle_areas
 from support.analytic_scenes import rect_lights
 from tests.chi2 import chi2_test, direction_cells, integrate_pdf
 
 N_SAMPLES = 1_000_000
 RES_THETA, RES_PHI = 16, 33
-NUM_TESTS = 14
+NUM_TESTS = 15
 """The χ² tests in this file, for Šidák's correction: three normals of the cosine hemisphere, triangles, five
-light shapes, the discrete choice, the concentric disk, three pixel filters."""
+light shapes, the discrete choice, the concentric disk, three pixel filters, the environment."""
 PDF_INTEGRAL = 1e-3
 """How far from 1 a solid-angle pdf may integrate over the sphere: integrate_pdf's quadrature (a fine grid along
 the support's edges) gets every pdf here to within 1e-4 of 1, so a pdf whose scale is off by 0.1 % (a wrong area
@@ -106,7 +109,7 @@ def draw_discrete(cdf: wp.array(dtype=float), count: int, seed: int, out: wp.arr
     out[i] = sample_discrete_cdf(cdf, count, wp.randf(rng))
 
 
-def expected_counts(kernel, inputs_before, inputs_after, device) -> np.ndarray:
+def expected_counts(kernel, inputs_before, inputs_after, device, sub: int = 8) -> np.ndarray:
     """N_SAMPLES times the integral over each cell of the pdf that ``kernel`` evaluates per direction."""
 
     def pdf_of(dirs):
@@ -115,7 +118,7 @@ def expected_counts(kernel, inputs_before, inputs_after, device) -> np.ndarray:
                                              *inputs_after, out], device=device)
         return out.numpy()
 
-    return N_SAMPLES * integrate_pdf(pdf_of, RES_THETA, RES_PHI)
+    return N_SAMPLES * integrate_pdf(pdf_of, RES_THETA, RES_PHI, sub=sub)
 
 
 def observed_counts(dirs: wp.array) -> np.ndarray:
@@ -371,3 +374,42 @@ def test_pixel_filter_table_is_the_filters_inverse_cdf(filter_type, width):
     # The entries are float32: their rounding moves the CDF by up to f(x) ulp(x) ≈ 1e-7 as well.
     print(f"\nMEASURED pixel filter {filter_type} {width} px table: largest CDF error at an entry {error.max():.1e}")
     assert error.max() < TABLE_CDF_ERROR, error.max()
+
+
+@wp.kernel
+def draw_environment(env: EnvironmentMap, seed: int, out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    rng = wp.rand_init(seed, i)
+    out[i] = sample_environment(env, wp.randf(rng), wp.randf(rng)).direction
+
+
+@wp.kernel
+def eval_environment(env: EnvironmentMap, dirs: wp.array(dtype=wp.vec3), out: wp.array(dtype=float)):
+    i = wp.tid()
+    out[i] = pdf_environment(env, dirs[i])
+
+
+def test_environment_sampling_matches_its_solid_angle_pdf(device):
+    """An 8 x 16 image with a bright spot, a black band and noise, turned by a rotation: directions drawn by
+    luminance against the pdf MIS uses (a mismatch in the sin θ factor, the row order or the rotation fails)."""
+    init_warp()
+    rng = np.random.default_rng(7)
+    pixels = rng.uniform(0.0, 1.0, (8, 16, 4)).astype(np.float32)
+    pixels[2] = 0.0  # a black row: never drawn, pdf 0
+    pixels[5, 3, :3] = 40.0  # a sun
+    c, s = np.cos(0.7), np.sin(0.7)
+    rotation = np.array([[c, -s, 0.0], [s * 0.6, c * 0.6, 0.8], [-s * 0.8, -c * 0.8, 0.6]])
+    scene = Scene(width=1, height=1, camera=Camera(), vertices=np.zeros((0, 3)), triangles=np.zeros((0, 3)),
+                  triangle_material=np.zeros(0), material_albedo=np.zeros((0, 3)), material_emission=np.zeros((0, 3)),
+                  environment=Environment(pixels=pixels, interpolation=0, to_image=rotation))
+    env = upload_environment(scene, np.array([0.2126729, 0.7151522, 0.0721750]), device)
+    out = wp.empty(N_SAMPLES, dtype=wp.vec3, device=device)
+    wp.launch(draw_environment, N_SAMPLES, inputs=[env, 23, out], device=device)
+    # The pdf steps at every texel's edge, inside the cells too: a 64 x 64 midpoint rule in every cell (the
+    # harness refines only along a support's edges) keeps the quadrature's error far below the noise.
+    expected = expected_counts(eval_environment, [env], [], device, sub=64)
+    passed, p, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
+    print(f"\nMEASURED χ² environment on {device}: {text}")
+    assert passed, text
+    integral = expected.sum() / N_SAMPLES
+    assert abs(integral - 1.0) < PDF_INTEGRAL, f"the environment's pdf integrates to {integral}"

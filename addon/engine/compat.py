@@ -124,6 +124,54 @@ def triangle_corners(tris) -> np.ndarray:
     return corners
 
 
+def corner_layers(mesh, uv_names, colour_names):
+    """UV maps and colour attributes of an evaluated mesh at its loop triangles' corners: ({name: (T, 3, 2)
+    float32}, {name: (T, 3, 4) float32 scene-linear RGBA}, [names it lacks]). The name '' is the mesh's active
+    render UV map or colour attribute. ``calc_loop_triangles`` must have run (mesh_arrays runs it).
+
+    UV maps are read from ``uv_layers[name].uv`` (3.5+; ``.data`` before); colour attributes from
+    ``color_attributes`` (3.2+), whose ``color`` is scene-linear for byte and float colours alike, per point
+    or per corner."""
+    tris = mesh.loop_triangles
+    n_t = len(tris)
+    corners = triangle_corners(tris)
+    missing = []
+    uvs = {}
+    for name in uv_names:
+        layer = next((lay for lay in mesh.uv_layers if lay.active_render), None) if name == "" \
+            else mesh.uv_layers.get(name)
+        if layer is None:
+            missing.append(f"UV map '{name}'" if name else "a UV map")
+            continue
+        values = np.empty(len(mesh.loops) * 2, np.float32)
+        (layer.uv if hasattr(layer, "uv") else layer.data).foreach_get("vector" if hasattr(layer, "uv") else "uv",
+                                                                        values)
+        uvs[name] = values.reshape(-1, 2)[corners].reshape(n_t, 3, 2)
+    colours = {}
+    attributes = getattr(mesh, "color_attributes", None)
+    for name in colour_names:
+        attr = None
+        if attributes is not None:
+            if name == "":
+                index = getattr(attributes, "render_color_index", -1)
+                attr = attributes[index] if 0 <= index < len(attributes) else None
+            else:
+                attr = attributes.get(name)
+        if attr is None or attr.domain not in {"POINT", "CORNER"}:
+            missing.append(f"colour attribute '{name}'" if name else "a colour attribute")
+            continue
+        values = np.empty(len(attr.data) * 4, np.float32)
+        attr.data.foreach_get("color", values)
+        values = values.reshape(-1, 4)
+        if attr.domain == "CORNER":
+            colours[name] = values[corners].reshape(n_t, 3, 4)
+        else:
+            vertex_of_corner = np.empty(n_t * 3, np.int32)
+            tris.foreach_get("vertices", vertex_of_corner)
+            colours[name] = values[vertex_of_corner].reshape(n_t, 3, 4)
+    return uvs, colours, missing
+
+
 def _all_faces_flat(mesh) -> bool:
     """Before Blender 4.1 (no ``normals_domain``): no custom normals and no smooth face."""
     if mesh.has_custom_normals:
@@ -216,3 +264,35 @@ def area_light_divisor(area: float) -> float:
     import math
 
     return math.pi * area if VERSION >= (4, 0, 0) else 4.0 * area
+
+
+def world_visible_to_camera(world) -> bool:
+    """The world's Ray Visibility > Camera, which Blender keeps in ``world.cycles_visibility`` (3.4 to 5.3);
+    where it is not there, visible."""
+    camera = getattr(getattr(world, "cycles_visibility", None), "camera", True)
+    return camera if isinstance(camera, bool) else True
+
+
+DEFAULT_POINT_RADIUS = 0.01
+"""The radius a point cloud's points have without a ``radius`` attribute (Blender's and Cycles' default)."""
+
+
+def pointcloud_arrays(pointcloud):
+    """(positions (P, 3) float32, radii (P,) float32, material slot (P,) int32) of an evaluated point cloud,
+    by ``foreach_get`` on its generic attributes (Blender 3.0+), or None without points."""
+    attributes = pointcloud.attributes
+    position = attributes.get("position")
+    n = len(position.data) if position is not None else 0
+    if n == 0:
+        return None
+    centres = np.empty(n * 3, np.float32)
+    position.data.foreach_get("vector", centres)
+    radius = np.full(n, DEFAULT_POINT_RADIUS, np.float32)
+    r = attributes.get("radius")
+    if r is not None and r.data_type == "FLOAT" and r.domain == "POINT":
+        r.data.foreach_get("value", radius)
+    slots = np.zeros(n, np.int32)
+    m = attributes.get("material_index")
+    if m is not None and m.data_type == "INT" and m.domain == "POINT":
+        m.data.foreach_get("value", slots)
+    return centres.reshape(n, 3), radius, slots

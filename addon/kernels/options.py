@@ -104,6 +104,9 @@ class LightOptions:
     """From this many entries of the light distribution on, the light tree picks; below, power alone."""
     use_tree: bool = True
     """False: the light tree never picks (power alone, whatever the count)."""
+    sample_environment: bool = True
+    """Next-event estimation samples an environment image by its luminance (False: only cosine sampling finds
+    it, as for a uniform world)."""
 
 
 @dataclass(frozen=True)

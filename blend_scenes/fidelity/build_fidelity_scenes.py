@@ -508,6 +508,159 @@ def material_stand_ins():
     return scene
 
 
+def _image(name: str, pixels, colorspace: str = "sRGB", float_buffer: bool = False):
+    """An image of ``pixels`` ((H, W, 3) rows from the bottom), packed into the file."""
+    import numpy as np
+
+    px = np.asarray(pixels, np.float32)
+    h, w = px.shape[:2]
+    img = bpy.data.images.new(name, w, h, alpha=True, float_buffer=float_buffer)
+    img.colorspace_settings.name = colorspace
+    rgba = np.concatenate([px, np.ones((h, w, 1), np.float32)], axis=-1)
+    img.pixels.foreach_set(rgba.reshape(-1))
+    img.pack()
+    return img
+
+
+def _uv_quad(name: str, corners, mat, uv_scale=(1.0, 1.0)):
+    """A quad with a UV map from (0, 0) at its first corner to ``uv_scale`` at its third."""
+    import numpy as np
+
+    ob = builders.mesh_object(name, corners, [(0, 1, 2, 3)], mat)
+    uv = ob.data.uv_layers.new(name="UVMap")
+    su, sv = uv_scale
+    uv.data.foreach_set("uv", np.array([[0, 0], [su, 0], [su, sv], [0, sv]], np.float32).reshape(-1))
+    return ob
+
+
+def material_textures():
+    """Colour read per hit, lit by the panel: an sRGB image (Closest, repeated twice) on the back wall, a
+    Non-Color image (Linear) as the Mix factor of two colours on the floor, a box coloured by a colour
+    attribute per point, and a second emitter whose Emission Color is an image (next-event estimation picks
+    it by its mean)."""
+    import numpy as np
+
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene, light_strength=10.0)
+    rng = np.random.default_rng(20)
+    tiles = _image("tiles", rng.uniform(0.1, 0.9, (4, 4, 3)))
+    mask = _image("mask", rng.uniform(0.0, 1.0, (8, 8, 1)).repeat(3, axis=-1), colorspace="Non-Color")
+    glow = _image("glow", np.stack(np.meshgrid(np.linspace(0.1, 1.0, 4), np.linspace(1.0, 0.2, 2)), -1)
+                  .reshape(2, 4, 2)[..., [0, 1, 0]] * np.array([1.0, 0.6, 0.3]))
+
+    def texture(tree, image, interpolation):
+        tex = tree.nodes.new("ShaderNodeTexImage")
+        tex.image, tex.interpolation = image, interpolation
+        return tex.outputs["Color"]
+
+    def shader(tree, kind, colour, **inputs):
+        node = _new(tree, kind, **inputs)
+        tree.links.new(colour, node.inputs["Color"])
+        return node.outputs[0]
+
+    def floor(tree):
+        mix = tree.nodes.new("ShaderNodeMix")
+        mix.data_type = "RGBA"
+        socket = {s.identifier: s for s in mix.inputs}
+        socket["A_Color"].default_value = (0.8, 0.3, 0.1, 1.0)
+        socket["B_Color"].default_value = (0.1, 0.4, 0.8, 1.0)
+        tree.links.new(texture(tree, mask, "Linear"), socket["Factor_Float"])
+        return shader(tree, "ShaderNodeBsdfDiffuse", next(s for s in mix.outputs if s.identifier == "Result_Color"))
+
+    def painted(tree):
+        attr = tree.nodes.new("ShaderNodeVertexColor")
+        attr.layer_name = "paint"
+        return shader(tree, "ShaderNodeBsdfDiffuse", attr.outputs["Color"])
+
+    def wall(tree):
+        return shader(tree, "ShaderNodeBsdfDiffuse", texture(tree, tiles, "Closest"))
+
+    def glowing(tree):
+        return shader(tree, "ShaderNodeEmission", texture(tree, glow, "Closest"), Strength=6.0)
+
+    for name in ("Floor", "Back"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    _uv_quad("Floor", [(-4, -4, 0), (4, -4, 0), (4, 4, 0), (-4, 4, 0)], _node_material("Floor", floor))
+    _uv_quad("Back", [(-4, 3, 0), (4, 3, 0), (4, 3, 5), (-4, 3, 5)], _node_material("Wall", wall), (2.0, 1.0))
+    v, f = builders.box_mesh(1.0, 1.0, 1.2)
+    box = builders.mesh_object("Box", v, f, _node_material("Painted", painted), location=(-1.0, 0.8, 0.0),
+                               rotation_z=25.0)
+    paint = box.data.color_attributes.new("paint", "BYTE_COLOR", "POINT")
+    paint.data.foreach_set("color", rng.uniform(0.05, 0.95, (8, 4)).astype(np.float32).reshape(-1))
+    _uv_quad("Glow", [(2.6, 2.0, 0.3), (2.6, 0.4, 0.3), (2.6, 0.4, 1.5), (2.6, 2.0, 1.5)],
+             _node_material("Glowing", glowing))
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def world_environment():
+    """An object on a floor lit only by an environment image (made here: a sky gradient and a small, bright
+    sun 40 degrees up, which holds most of the light), turned by a Mapping node; next-event estimation must
+    find the sun by sampling the image by luminance."""
+    import numpy as np
+
+    scene = builders.empty_scene(SIZE, SIZE)
+    h, w = 32, 64
+    v = (np.arange(h) + 0.5) / h
+    sky = np.zeros((h, w, 3))
+    sky[...] = (0.15 + 0.6 * np.clip(v - 0.5, 0, 1) * 2)[:, None, None] * np.array([0.5, 0.7, 1.0])
+    sky[: h // 2] = np.array([0.12, 0.1, 0.08])  # the ground below the horizon
+    sun_row = int(h * (0.5 + 40.0 / 180.0))
+    sky[sun_row:sun_row + 2, 20:22] = np.array([400.0, 350.0, 300.0])
+    image = _image("sky", sky, colorspace="Linear Rec.709", float_buffer=True)
+    world = scene.world
+    tree = builders._use_nodes(world)
+    tree.nodes.clear()
+    coords = tree.nodes.new("ShaderNodeTexCoord")
+    mapping = tree.nodes.new("ShaderNodeMapping")
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(60.0))
+    env = tree.nodes.new("ShaderNodeTexEnvironment")
+    env.image = image
+    background = tree.nodes.new("ShaderNodeBackground")
+    background.inputs["Strength"].default_value = 1.0
+    tree.links.new(coords.outputs["Generated"], mapping.inputs["Vector"])
+    tree.links.new(mapping.outputs["Vector"], env.inputs["Vector"])
+    tree.links.new(env.outputs["Color"], background.inputs["Color"])
+    tree.links.new(background.outputs[0], tree.nodes.new("ShaderNodeOutputWorld").inputs["Surface"])
+    white = builders.material("Ground", "diffuse", (0.6, 0.6, 0.6))
+    builders.mesh_object("Floor", [(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)], [(0, 1, 2, 3)], white)
+    ball = builders.uv_sphere_object("Ball", 0.8, builders.material("Ball", "diffuse", (0.8, 0.5, 0.3)),
+                                     segments=32, rings=16)
+    ball.location = (0.0, 0.8, 0.8)
+    v_, f_ = builders.box_mesh(0.8, 0.8, 1.4)
+    builders.mesh_object("Post", v_, f_, builders.material("Post", "diffuse", (0.3, 0.6, 0.4)),
+                         location=(1.6, 1.6, 0.0))
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
+def geometry_points():
+    """A point cloud drawn as spheres (Cycles' point cloud primitive), lit by the panel: 400 points of radii
+    0.03 to 0.15 in a loose heap on the floor, one diffuse material, casting shadows on each other and the
+    floor."""
+    import numpy as np
+
+    scene = builders.empty_scene(SIZE, SIZE)
+    _room(scene)
+    rng = np.random.default_rng(9)
+    count = 400
+    radius = rng.uniform(0.03, 0.15, count)
+    xy = rng.normal(0.0, 0.7, (count, 2)) + np.array([0.0, 0.8])
+    z = radius + np.abs(rng.normal(0.0, 0.35, count)) * np.exp(-np.sum((xy - [0.0, 0.8]) ** 2, axis=1))
+    cloud = bpy.data.pointclouds.new("heap")
+    cloud.resize(count)
+    cloud.attributes["position"].data.foreach_set("vector", np.c_[xy, z].astype(np.float32).reshape(-1))
+    r = cloud.attributes.get("radius") or cloud.attributes.new("radius", "FLOAT", "POINT")
+    r.data.foreach_set("value", radius.astype(np.float32))
+    cloud.materials.append(builders.material("Pebbles", "diffuse", (0.75, 0.45, 0.2)))
+    bpy.context.scene.collection.objects.link(bpy.data.objects.new("heap", cloud))
+    _camera_on_stage()
+    _settings(scene)
+    return scene
+
+
 SCENES = {
     "instancing": instancing,
     "lights_point": lights_point,
@@ -525,6 +678,9 @@ SCENES = {
     "material_mix": material_mix,
     "material_node_graphs": material_node_graphs,
     "material_stand_ins": material_stand_ins,
+    "material_textures": material_textures,
+    "world_environment": world_environment,
+    "geometry_points": geometry_points,
 }
 
 

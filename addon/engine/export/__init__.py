@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kernels.scene import Film, Scene
+from ...kernels.scene import Film, Points, Scene
 from ..errors import ErrorLog
 from .camera import export_camera, render_resolution
 from .lights import export_lights
 from .meshes import export_meshes
+from .textures import export_textures
 from .world import export_world
 
 
@@ -40,6 +41,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
     vertices, triangles, triangle_material, triangle_object, vertex_normals = meshes.arrays()
     materials = meshes.materials
     width, height = render_resolution(scene.render)
+    world_radiance, environment = export_world(scene.world, log)
     return Scene(
         width=width,
         height=height,
@@ -47,15 +49,27 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
         film=export_film(scene),
         lights=export_lights(depsgraph, origin, log),
         instances=instances,
+        textures=export_textures(materials, meshes.corner_uvs, meshes.corner_colours, meshes.instance_corner_uvs,
+                                 meshes.instance_corner_colours, log),
         vertices=vertices,
         triangles=triangles,
         triangle_material=triangle_material,
         vertex_normals=vertex_normals,
         material_albedo=np.array([m.albedo for m in materials], np.float32).reshape(-1, 3),
         material_emission=np.array([m.emission for m in materials], np.float32).reshape(-1, 3),
-        world_radiance=export_world(scene.world, log),
+        world_radiance=world_radiance,
+        environment=environment,
+        points=export_points(meshes),
         origin=origin,
         triangle_object=triangle_object,
         object_names=meshes.object_names,
         material_names=meshes.material_names,
     )
+
+
+def export_points(meshes) -> Points:
+    """The point clouds meshes.add_points read, as one set of spheres."""
+    if not meshes.point_radius:
+        return Points()
+    return Points(np.concatenate(meshes.point_centres), np.concatenate(meshes.point_radius),
+                  np.concatenate(meshes.point_material), np.concatenate(meshes.point_object))

@@ -40,6 +40,7 @@ def image_mean_rgba(image, environment: bool = False) -> np.ndarray | None:
     if px is None:
         return None
     rgb = px[..., :3].astype(np.float64)
+    rgb[~np.isfinite(rgb)] = 0.0  # as sanitize_scene sets such texels for the per-hit lookups
     space = getattr(getattr(image, "colorspace_settings", None), "name", "sRGB")
     if not image.is_float and space == "sRGB":
         rgb = srgb_to_linear(rgb)

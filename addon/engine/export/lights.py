@@ -39,13 +39,13 @@ def light_strength(light, log: ErrorLog) -> np.ndarray:
         output = compat.output_node(light.node_tree)
         notes = Notes()
         closure = ShaderGraph(notes).closure(output.inputs["Surface"]) if output is not None else None
-        if closure is None or not np.any(closure.emission > 0):
+        if closure is None or not np.any(closure.emission.mean() > 0):
             notes.add("problems", "its shader emits nothing: no light, as in Cycles")
             s = np.zeros(3)
         else:
-            if np.any(closure.albedo > 0):
+            if np.any(closure.albedo.mean() > 0):
                 notes.add("problems", "a surface shader in a light emits nothing (only its Emission counts)")
-            s *= closure.emission
+            s *= closure.emission.mean()
         if notes.summary():
             log.warn(f"light '{light.name}': {notes.summary()}")
     return s

@@ -1,8 +1,9 @@
 """Materials: each Blender material becomes a Lambertian albedo and an emitted radiance, its node graph read as
 Cycles reads it (shader_graph.py: links through groups, reroutes and muted nodes; value nodes folded to
-constants; every other BSDF a diffuse surface of its own colour; textures and other non-constant inputs a
-documented constant). Without nodes, ``diffuse_color``; without a material, Blender's default grey; without an
-output node, black, as in Cycles. One warning per material names everything stood in or left out.
+constants; every other BSDF a diffuse surface of its own colour; image textures and colour attributes read per
+hit where the graph stays linear in them (varying.py), other non-constant inputs a documented constant).
+Without nodes, ``diffuse_color``; without a material, Blender's default grey; without an output node, black,
+as in Cycles. One warning per material names everything stood in or left out.
 
 A surface that is wholly Transparent BSDF is not drawn (Cycles shows what lies behind it); a partly
 transparent one is drawn opaque, and a Holdout black, each said in the warning.
@@ -10,7 +11,7 @@ transparent one is drawn opaque, and a Holdout black, each said in the warning.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from ...kernels.scene import DEFAULT_ALBEDO
 from .. import compat
 from ..errors import ErrorLog
 from .shader_graph import Closure, Notes, ShaderGraph
+from .varying import Varying
 
 OPAQUE_BELOW = 1e-3
 """A surface whose Transparent BSDF weight is within this of 1 (and that reflects and emits nothing else) is
@@ -27,9 +29,19 @@ wholly transparent: not drawn."""
 @dataclass(frozen=True)
 class MaterialParams:
     albedo: tuple[float, float, float]
+    """The albedo, or where it varies over the surface its mean (varying.py)."""
     emission: tuple[float, float, float]
     visible: bool = True
     """False: the surface is not drawn (wholly transparent)."""
+    albedo_varying: Varying | None = None
+    """The albedo read per hit from textures or colour attributes; None: the constant ``albedo``."""
+    emission_varying: Varying | None = None
+    images: tuple = ()
+    """The Blender images its lookups read."""
+
+    @property
+    def lookups(self) -> set:
+        return set().union(*(v.lookups for v in (self.albedo_varying, self.emission_varying) if v is not None))
 
 
 DEFAULT_MATERIAL = MaterialParams(DEFAULT_ALBEDO, (0.0, 0.0, 0.0))
@@ -53,12 +65,15 @@ def export_material(material, log: ErrorLog) -> MaterialParams:
                  "black, as in Cycles")
         return BLACK
     notes = Notes()
-    closure = ShaderGraph(notes, fallback=viewport).closure(output.inputs["Surface"])
+    graph = ShaderGraph(notes, fallback=viewport, per_hit=True)
+    closure = graph.closure(output.inputs["Surface"])
     for socket, what in (("Volume", "its volume shader is not rendered"),
                          ("Displacement", "its displacement is not rendered")):
         if output.inputs.get(socket) is not None and output.inputs[socket].is_linked:
             notes.add("problems", what)
     params = surface_params(closure, notes)
+    if params.lookups:
+        params = replace(params, images=tuple(graph.textures.values()))
     if notes.summary():
         log.warn(f"material '{material.name}': {notes.summary()}")
     return params
@@ -68,7 +83,7 @@ def surface_params(closure: Closure, notes: Notes) -> MaterialParams:
     """The surface warptrace draws for ``closure``: its albedo and emission; not drawn where it is wholly
     transparent; transparency in part and holdouts said in ``notes``."""
     transparent = float(np.mean(closure.transparent))
-    rest = float(np.max(closure.albedo, initial=0.0) + np.max(closure.emission, initial=0.0))
+    rest = float(np.max(closure.albedo.mean(), initial=0.0) + np.max(closure.emission.mean(), initial=0.0))
     if transparent >= 1.0 - OPAQUE_BELOW and rest <= OPAQUE_BELOW:
         tint = "" if np.allclose(closure.transparent, 1.0, atol=OPAQUE_BELOW) else " (its tint is not modelled)"
         notes.add("problems", f"wholly transparent: not drawn, as Cycles shows what lies behind it{tint}")
@@ -77,4 +92,7 @@ def surface_params(closure: Closure, notes: Notes) -> MaterialParams:
         notes.add("problems", f"transparency {transparent:.2f} is not modelled: drawn opaque")
     if closure.holdout > 0.0:
         notes.add("problems", "its holdout is drawn black (the film's alpha is not cut out)")
-    return MaterialParams(_rgb(closure.albedo), _rgb(closure.emission))
+    albedo, emission = closure.albedo, closure.emission
+    return MaterialParams(_rgb(albedo.mean()), _rgb(emission.mean()),
+                          albedo_varying=None if albedo.is_constant else albedo,
+                          emission_varying=None if emission.is_constant else emission)

@@ -17,6 +17,7 @@ from ...kernels.scene import Instances, split_corner_normals
 from .. import compat
 from ..errors import ErrorLog
 from .materials import MaterialParams, export_material
+from .textures import needed_layers
 
 GEOMETRY_TYPES = frozenset({"MESH", "CURVE", "SURFACE", "FONT", "META"})
 """Object types whose evaluated geometry is a mesh that warptrace draws."""
@@ -25,9 +26,9 @@ CONVERTED_TYPES = frozenset({"CURVE", "SURFACE", "FONT", "META"})
 their evaluated mesh to render engines as an instance of its own, parented to the object, and the object itself
 too; Cycles draws the instance. Such an object is converted here (``to_mesh``) only where no such instance came,
 so that it is drawn once."""
-UNDRAWN_TYPES = {"POINTCLOUD": "point cloud", "CURVES": "hair curves", "VOLUME": "volume"}
-"""Geometry warptrace does not draw yet, each reported by name (Cycles draws points as spheres, hair as
-curves, volumes as media)."""
+UNDRAWN_TYPES = {"CURVES": "hair curves", "VOLUME": "volume"}
+"""Geometry warptrace does not draw yet, each reported by name (Cycles draws hair as curves, volumes as
+media). Point clouds are drawn as spheres (:func:`add_points`)."""
 
 
 @dataclass
@@ -38,6 +39,8 @@ class LocalMesh:
     triangles: np.ndarray  # (T, 3) int32
     slots: np.ndarray  # (T,) int32 material slot of each triangle
     normals: np.ndarray | None = None  # (V, 3) float32 shading normal per vertex, None when all faces are flat
+    uvs: dict = field(default_factory=dict)  # UV map name -> (T, 3, 2) float32 per triangle corner (textures.py)
+    colours: dict = field(default_factory=dict)  # colour attribute name -> (T, 3, 4) float32
 
 
 @dataclass
@@ -49,6 +52,14 @@ class MeshExport:
     triangle_material: list = field(default_factory=list)
     triangle_object: list = field(default_factory=list)
     vertex_normals: list = field(default_factory=list)  # per object: (V, 3) world-space, or None (flat)
+    corner_uvs: list = field(default_factory=list)  # per object: (triangles, {UV map: (T, 3, 2)})
+    corner_colours: list = field(default_factory=list)  # per object: (triangles, {attribute: (T, 3, 4)})
+    point_centres: list = field(default_factory=list)  # per point cloud: (P, 3) float32, relative to origin
+    point_radius: list = field(default_factory=list)
+    point_material: list = field(default_factory=list)
+    point_object: list = field(default_factory=list)
+    instance_corner_uvs: list = field(default_factory=list)  # the same per unique instanced mesh
+    instance_corner_colours: list = field(default_factory=list)
     object_names: list[str] = field(default_factory=list)
     materials: list[MaterialParams] = field(default_factory=list)
     material_names: list[str] = field(default_factory=list)
@@ -83,6 +94,9 @@ class MeshExport:
         triangle_material = slot_materials[slots]
         drawn = np.array([self.materials[m].visible for m in slot_materials])[slots]
         triangles = local.triangles if drawn.all() else local.triangles[drawn]  # wholly transparent: not drawn
+        self.corner_uvs.append((len(triangles), {k: v if drawn.all() else v[drawn] for k, v in local.uvs.items()}))
+        self.corner_colours.append((len(triangles), {k: v if drawn.all() else v[drawn]
+                                                     for k, v in local.colours.items()}))
         self.triangles.append(triangles + self._vertex_count)
         self._vertex_count += len(local.vertices)
         self.triangle_material.append(triangle_material if drawn.all() else triangle_material[drawn])
@@ -195,6 +209,9 @@ def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> tuple[MeshExp
         if ob.type in UNDRAWN_TYPES:
             undrawn.setdefault((UNDRAWN_TYPES[ob.type], ob.original.name), None)
             continue
+        if ob.type == "POINTCLOUD":
+            add_points(export, ob, np.array(inst.matrix_world, np.float64), origin, log)
+            continue
         if ob.type not in GEOMETRY_TYPES:
             continue
         # The instance's matrix is a reference that Blender reuses: copy it now.
@@ -232,6 +249,8 @@ def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> tuple[MeshExp
         else:
             for matrix, table, name in drawn:
                 export.add(name, local, matrix, origin, table)
+    export.instance_corner_uvs = [(len(m.triangles), m.uvs) for m in meshes]
+    export.instance_corner_colours = [(len(m.triangles), m.colours) for m in meshes]
     return export, build_instances(meshes, instance_uses, origin)
 
 
@@ -245,4 +264,57 @@ def add_use(export: MeshExport, cache: dict, uses: dict, ob, matrix: np.ndarray,
             log.warn(f"object '{ob.name}' could not be converted to a mesh ({e}); skipped")
             cache[key] = None
     if cache[key] is not None:
-        uses.setdefault(key, []).append((matrix, slot_materials(ob, export, log), name))
+        table = slot_materials(ob, export, log)
+        read_corner_layers(ob, cache[key], *needed_layers(export.materials, table), log)
+        uses.setdefault(key, []).append((matrix, table, name))
+
+
+def read_corner_layers(ob, local: LocalMesh, uv_names: set, colour_names: set, log: ErrorLog) -> None:
+    """Add to ``local`` the UV maps and colour attributes its materials read that it does not hold yet (read
+    again from the evaluated object: only meshes with textured materials pay); a layer the mesh lacks is zero,
+    as Cycles reads a missing attribute, with a warning."""
+    uv_names, colour_names = uv_names - local.uvs.keys(), colour_names - local.colours.keys()
+    if not uv_names and not colour_names:
+        return
+    with evaluated_mesh(ob) as me:
+        me.calc_loop_triangles()
+        uvs, colours, missing = compat.corner_layers(me, sorted(uv_names), sorted(colour_names))
+    n = len(local.triangles)
+    if any(len(v) != n for v in (*uvs.values(), *colours.values())):
+        log.warn(f"object '{ob.name}': its UV maps or colour attributes do not match its triangles; not read")
+        uvs, colours = {}, {}
+    local.uvs.update({k: uvs.get(k, np.zeros((n, 3, 2), np.float32)) for k in uv_names})
+    local.colours.update({k: colours.get(k, np.zeros((n, 3, 4), np.float32)) for k in colour_names})
+    if missing:
+        log.warn(f"object '{ob.name}' lacks {' and '.join(missing)}, which its materials read: zero there, as in "
+                 "Cycles")
+
+
+def add_points(export: MeshExport, ob, matrix: np.ndarray, origin: np.ndarray, log: ErrorLog) -> None:
+    """A point cloud's points as spheres in world space: centres transformed (float64, relative to
+    ``origin``), radii scaled by the transform's mean scale (the cube root of its determinant; an unequal
+    scale, which would make ellipsoids, is warned). Every point has the first material slot's material, as
+    Cycles draws them (its point cloud sync gives every point shader 0, whatever ``material_index`` says)."""
+    arrays = compat.pointcloud_arrays(ob.data) if ob.data is not None else None
+    if arrays is None:
+        return
+    centres, radius, slots = arrays
+    linear = matrix[:3, :3]
+    scales = np.linalg.norm(linear, axis=0)
+    if not np.allclose(scales, scales[0], rtol=1e-4):
+        log.warn(f"point cloud '{ob.name}' is scaled unequally: drawn as spheres of its mean scale")
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN points: dropped, with a warning, later
+        world = centres.astype(np.float64) @ linear.T + (matrix[:3, 3] - origin)
+    table = slot_materials(ob, export, log)
+    if np.any(slots != 0):
+        log.warn(f"point cloud '{ob.name}': every point is drawn with its first material, as Cycles draws "
+                 "them (its material_index is not read)")
+    materials = np.full(len(radius), table[0], np.int32)
+    if max(export.materials[table[0]].emission) > 0:
+        log.warn(f"point cloud '{ob.name}' emits: its light is found by rays that meet it (next-event estimation "
+                 "does not sample points), so it is noisier than an emissive mesh")
+    export.point_centres.append(world.astype(np.float32))
+    export.point_radius.append((radius * abs(np.linalg.det(linear)) ** (1.0 / 3.0)).astype(np.float32))
+    export.point_material.append(materials.astype(np.int32))
+    export.point_object.append(np.full(len(radius), len(export.object_names), np.int32))
+    export.object_names.append(ob.name)

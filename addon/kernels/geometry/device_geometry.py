@@ -26,6 +26,16 @@ class TriangleBvh:
 
 
 @wp.struct
+class PointSet:
+    """Point clouds as spheres (points.py): Warp's BVH over their bounds, centre and radius, material."""
+    bvh: wp.uint64
+    spheres: wp.array(dtype=wp.vec4)
+    """Centre (x, y, z) and radius."""
+    material: wp.array(dtype=wp.int32)
+    count: int
+
+
+@wp.struct
 class Geometry:
     bvh: TriangleBvh
     """The world mesh's tree, whose root is node 0."""
@@ -35,6 +45,7 @@ class Geometry:
     """One per vertex of ``points`` (smooth shading; zero: the triangle's own); a placeholder when all faces are
     flat."""
     triangle_material: wp.array(dtype=wp.int32)
+    point_cloud: PointSet
 
 
 @wp.struct
@@ -75,9 +86,12 @@ class SurfaceHit:
     slot: int
     """The triangle's leaf slot in its TriangleBvh (where its vertices are)."""
     instance: int
-    """-1 for the world mesh."""
+    """-1 for the world mesh, POINT_HIT for a point's sphere (``face`` is the point)."""
     normal: wp.vec3
     """Unit geometric normal in world space, oriented by the triangle's winding."""
+
+
+POINT_HIT = wp.constant(-2)
 
 
 @wp.func

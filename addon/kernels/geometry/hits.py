@@ -1,12 +1,14 @@
 """What the integrator asks of a hit: its position with an error bound (for the offset of the next ray,
-offset.py), its material, and its shading normal, for the world mesh and for instances alike."""
+offset.py), its material, and its shading normal, for the world mesh, instances and point clouds' spheres
+alike."""
 
 from __future__ import annotations
 
 import warp as wp
 
-from .device_geometry import Geometry, InstanceSet, SurfaceHit, normal_matrix
+from .device_geometry import POINT_HIT, Geometry, InstanceSet, SurfaceHit, normal_matrix
 from .offset import GAMMA_7, SQRT_3, barycentric_point, max_abs
+from .points import point_hit_position
 
 
 @wp.func
@@ -22,6 +24,8 @@ def abs_row_sum(m: wp.mat44) -> float:
 def hit_position(geo: Geometry, inst: InstanceSet, h: SurfaceHit):
     """World-space hit point rebuilt from barycentrics, and its error bound (offset.py); for an instance,
     rebuilt in object space and transformed, with the transform's own rounding added."""
+    if h.instance == POINT_HIT:
+        return point_hit_position(geo.point_cloud, h)
     if h.instance < 0:
         return barycentric_point(geo.bvh.leaf_points[3 * h.slot + 0], geo.bvh.leaf_points[3 * h.slot + 1],
                                  geo.bvh.leaf_points[3 * h.slot + 2], h.u, h.v)
@@ -37,6 +41,8 @@ def hit_position(geo: Geometry, inst: InstanceSet, h: SurfaceHit):
 
 @wp.func
 def hit_material(geo: Geometry, inst: InstanceSet, h: SurfaceHit) -> int:
+    if h.instance == POINT_HIT:
+        return geo.point_cloud.material[h.face]
     if h.instance < 0:
         return geo.triangle_material[h.face]
     slot = inst.triangle_slot[inst.mesh_triangle_start[inst.instance_mesh[h.instance]] + h.face]
@@ -48,6 +54,8 @@ def hit_shading_normal(geo: Geometry, inst: InstanceSet, h: SurfaceHit, winding_
     """The interpolated vertex normal in world space, turned to the side the ray arrived on, or the geometric
     normal ``n`` where the two disagree about that side (or the vertices' normals are zero: flat faces)."""
     ns = wp.vec3(0.0)
+    if h.instance == POINT_HIT:
+        return n  # a sphere's own normal is already smooth
     if h.instance < 0:
         i = 3 * h.face
         ns = h.u * geo.vertex_normals[geo.indices[i]] + h.v * geo.vertex_normals[geo.indices[i + 1]] \

@@ -19,6 +19,7 @@ import warp as wp
 
 from .bvh import CHILDREN4, NODE4, STACK_SIZE, WIDE_STACK_SIZE
 from .device_geometry import Geometry, InstanceSet, SurfaceHit, TriangleBvh, normal_matrix
+from .points import points_query
 from .triangle import ShearedRay, box_ray, intersect_triangle, shear_ray
 
 MISS = wp.constant(1.0e38)
@@ -361,23 +362,31 @@ def instance_query(inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, any_
 
 @wp.func
 def closest_hit(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float,
-                instanced: bool, wide: bool) -> SurfaceHit:
-    """The nearest surface along the ray (unit d) within t_max. ``instanced`` and ``wide`` are compile-time
-    constants (Features)."""
+                instanced: bool, wide: bool, points: bool) -> SurfaceHit:
+    """The nearest surface along the ray (unit d) within t_max. ``instanced``, ``wide`` and ``points`` are
+    compile-time constants (Features)."""
     h = bvh_query(geo.bvh, 0, o, d, t_max, False, wide)
     if instanced:
         hi = instance_query(inst, o, d, h.t, False, wide)
         if hi.found:
             h = hi
+    if points:
+        hp = points_query(geo.point_cloud, o, d, h.t, False)
+        if hp.found:
+            h = hp
     return h
 
 
 @wp.func
 def occluded(geo: Geometry, inst: InstanceSet, o: wp.vec3, d: wp.vec3, t_max: float, instanced: bool,
-             wide: bool) -> bool:
+             wide: bool, points: bool) -> bool:
     """Whether anything lies on the ray before t_max (in units of |d|): shadow rays."""
     if bvh_query(geo.bvh, 0, o, d, t_max, True, wide).found:
         return True
     if instanced:
-        return instance_query(inst, o, d, t_max, True, wide).found
+        if instance_query(inst, o, d, t_max, True, wide).found:
+            return True
+    if points:
+        length = wp.length(d)
+        return points_query(geo.point_cloud, o, d / length, t_max * length, True).found
     return False

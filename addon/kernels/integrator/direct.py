@@ -1,7 +1,8 @@
 """Next-event estimation: at a shading point, a light is sampled directly and a shadow ray tells whether it is
 seen. The kernel (path.py) picks one emitter (lights/choice.py: by power or by the light tree) and estimates
 it here, from an emissive triangle (:func:`direct_from_triangle`) or a light object (:func:`direct_from_light`),
-and, where light objects are split, every light object as well. Each estimate is MIS-weighted against cosine
+and, where light objects are split, every light object as well; an environment image is sampled at every
+vertex besides (:func:`direct_from_environment`). Each estimate is MIS-weighted against cosine
 sampling where a BSDF ray could have met the same light, and is f cos / pdf with f = albedo / π.
 
 The choice and the loop over split lights stay in the kernel: a Warp function takes the scene's structs by
@@ -16,15 +17,17 @@ from ..geometry.device_geometry import Geometry, InstanceSet
 from ..geometry.offset import offset_ray_origin
 from ..geometry.traversal import occluded
 from ..lights.choice import LightSet
-from ..lights.emissive_triangles import pdf_emissive_triangle, sample_triangle_light
+from ..lights.emissive_triangles import TriangleLightSample, pdf_emissive_triangle
+from ..lights.environment import EnvironmentMap, sample_environment
 from ..lights.light_objects import HITTABLE, SUN, LightObject, sample_light
 from ..sampling.mis import power_heuristic
 from ..sampling.samplers import INV_PI, pdf_cosine_hemisphere
-from .materials import Materials
 
 SPLIT_LIGHT_BLOCKS = wp.constant(1 << 20)
 """Where lights are split, light object k > 0 at bounce b draws the sample block SPLIT_LIGHT_BLOCKS + 16 b + k
 (the first one shares the continuation's block: path.py's block layout)."""
+ENVIRONMENT_BLOCKS = wp.constant(1 << 21)
+"""The environment's sample at bounce b draws block ENVIRONMENT_BLOCKS + b."""
 
 
 @wp.struct
@@ -44,12 +47,13 @@ def direct(radiance: wp.vec3, shadow_rays: int) -> Direct:
 
 
 @wp.func
-def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, lights: LightSet, tri: int, pmf: float,
-                         p: wp.vec3, p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
-                         instanced: bool, wide: bool) -> Direct:
-    """Reflected radiance at p from one point on emissive triangle ``tri`` (already picked with probability
-    ``pmf``), MIS-weighted against cosine sampling; f cos / pdf with f = albedo / π."""
-    ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points, u1, u2)
+def direct_from_triangle(geo: Geometry, inst: InstanceSet, lights: LightSet, tri: int, ls: TriangleLightSample,
+                         le: wp.vec3, pmf: float, p: wp.vec3, p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3,
+                         instanced: bool, wide: bool, points: bool) -> Direct:
+    """Reflected radiance at p from the point ``ls`` on emissive triangle ``tri`` (already picked with
+    probability ``pmf``; sample_triangle_light), which emits ``le`` there, MIS-weighted against cosine
+    sampling; f cos / pdf with f = albedo / π. The kernel samples the point and reads its emission, so that a
+    textured emitter is read where the point fell without this function taking the textures."""
     to_light = ls.position - p
     dist2 = wp.dot(to_light, to_light)
     if dist2 <= 0.0:
@@ -64,16 +68,16 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, mats: Materials, ligh
     light_pdf = pdf_emissive_triangle(pmf, lights.areas[tri], dist, cos_light)
     # Aim at the light point moved off the light towards us, and stop just before it.
     target = offset_ray_origin(ls.position, ls.error, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide):
+    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points):
         return direct(wp.vec3(0.0), 1)
     w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
-    return direct((w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, mats.emission[geo.triangle_material[tri]]), 1)
+    return direct((w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, le), 1)
 
 
 @wp.func
 def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf: float, p: wp.vec3,
                       p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
-                      instanced: bool, wide: bool) -> Direct:
+                      instanced: bool, wide: bool, points: bool) -> Direct:
     """Reflected radiance at p from one sample of light object ``alight``, divided by the probability ``pmf``
     that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
     als = sample_light(alight, p, u1, u2)
@@ -84,10 +88,10 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf
         return direct(wp.vec3(0.0), 0)
     blocked = bool(False)
     if alight.kind == SUN:
-        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced, wide)
+        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced, wide, points)
     else:
         target = offset_ray_origin(als.position, als.error, als.normal)
-        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide)
+        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points)
     if blocked:
         return direct(wp.vec3(0.0), 1)
     weight = cos_surface * INV_PI / pmf
@@ -98,3 +102,21 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf
             w = power_heuristic(pmf * als.pdf, pdf_cosine_hemisphere(cos_surface))
         weight = weight * w / als.pdf
     return direct(weight * wp.cw_mul(rho, als.radiance), 1)
+
+
+@wp.func
+def direct_from_environment(geo: Geometry, inst: InstanceSet, env: EnvironmentMap, p_out: wp.vec3, n: wp.vec3,
+                            ns: wp.vec3, rho: wp.vec3, u1: float, u2: float, instanced: bool, wide: bool,
+                            points: bool) -> Direct:
+    """Reflected radiance from one direction of the environment drawn by its luminance
+    (lights/environment.py), MIS-weighted against cosine sampling, which meets the environment too."""
+    es = sample_environment(env, u1, u2)
+    if es.pdf <= 0.0:
+        return direct(wp.vec3(0.0), 0)
+    cos_surface = wp.dot(ns, es.direction)
+    if cos_surface <= 0.0 or wp.dot(n, es.direction) <= 0.0:
+        return direct(wp.vec3(0.0), 0)
+    if occluded(geo, inst, p_out, es.direction, 1.0e30, instanced, wide, points):
+        return direct(wp.vec3(0.0), 1)
+    w = power_heuristic(es.pdf, pdf_cosine_hemisphere(cos_surface))
+    return direct((w * cos_surface * INV_PI / es.pdf) * wp.cw_mul(rho, es.radiance), 1)

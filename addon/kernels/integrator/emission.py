@@ -24,23 +24,22 @@ from ..lights.light_objects import (
 from ..lights.tree import pmf_light_tree
 from ..sampling.mis import power_heuristic
 from ..sampling.samplers import pdf_uniform_cone
-from .materials import Materials, max_component
+from .materials import max_component
 
 
 @wp.func
-def emission_at_hit(mats: Materials, lights: LightSet, hit: SurfaceHit, mat: int, cos_in: float, bounce: int,
+def emission_at_hit(le: wp.vec3, lights: LightSet, hit: SurfaceHit, cos_in: float, bounce: int,
                     bsdf_pdf: float, prev_p: wp.vec3, prev_ns: wp.vec3, throughput: wp.vec3, radiance: wp.vec3,
                     tree: bool) -> wp.vec3:
-    """``radiance`` plus the radiance the hit surface emits towards the ray (two-sided), times ``throughput``;
-    MIS-weighted
-    where next-event estimation from the previous vertex (prev_p, prev_ns) could have picked the triangle
-    (``cos_in``: the geometric normal's cosine with the ray; ``tree``: a compile-time constant). Instanced
-    meshes hold no lights (emitters are flattened), so their pmf is 0."""
-    le = mats.emission[mat]
+    """``radiance`` plus the radiance ``le`` the hit surface emits towards the ray (two-sided), times
+    ``throughput``; MIS-weighted where next-event estimation from the previous vertex (prev_p, prev_ns) could
+    have picked the triangle (``cos_in``: the geometric normal's cosine with the ray; ``tree``: a compile-time
+    constant). Instanced meshes hold no lights (emitters are flattened), nor do point clouds (their emission is
+    found by BSDF rays alone), so their pmf is 0."""
     if max_component(le) > 0.0:
         w = float(1.0)
         face = hit.face
-        if bounce > 0 and hit.instance < 0 and lights.triangle_pmf[face] > 0.0:
+        if bounce > 0 and hit.instance == -1 and lights.triangle_pmf[face] > 0.0:
             pmf = lights.triangle_pmf[face]
             if tree:
                 pmf = pmf_light_tree(lights.tree, prev_p, prev_ns, lights.triangle_entry[face])

@@ -37,6 +37,15 @@ class Features:
     split_lights: bool = False
     """Few light objects: next-event estimation samples every one of them at each vertex (see
     lights.choice.splits_lights) instead of picking one."""
+    textures: bool = False
+    """Materials that read images or colour attributes per hit (integrator/textures.py)."""
+    points: bool = False
+    """Point clouds: spheres in the closest-hit and shadow queries (geometry/points.py)."""
+    environment: bool = False
+    """An environment image around the scene (lights/environment.py)."""
+    environment_nee: bool = False
+    """Next-event estimation samples the environment by its luminance (options.LightOptions
+    .sample_environment), besides cosine sampling."""
     wide_bvh: bool = False
     """Meshes are traced through wide trees (geometry/bvh.py WideBvh) instead of binary ones: a choice per kind
     of device (options.BvhOptions.wide), not the scene's."""
@@ -61,5 +70,9 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY", device: str = "cpu"
         split_lights=splits_lights(scene, options.lights),
         tree_lights=uses_light_tree(scene, options.lights),
         random_pattern=pattern == "RANDOM",
+        textures=scene.textures.varying,
+        points=len(scene.points) > 0,
+        environment=scene.environment.present,
+        environment_nee=scene.environment.present and options.lights.sample_environment,
         wide_bvh=options.bvh_for(device).wide,
     )

@@ -26,14 +26,19 @@ from ..geometry.hits import hit_material, hit_position, hit_shading_normal
 from ..geometry.offset import offset_ray_origin
 from ..geometry.traversal import closest_hit
 from ..lights.choice import LightSet, choose_light
+from ..lights.emissive_triangles import sample_triangle_light
+from ..lights.environment import EnvironmentMap, environment_radiance, pdf_environment
+from ..sampling.mis import power_heuristic
 from ..options import DEFAULT_CUDA_LAUNCH, DEFAULT_OPTIONS, CudaLaunch, RenderOptions, RouletteOptions
 from ..runtime import init_warp
 from ..sampling.patterns import pattern_block, pixel_seed
 from ..sampling.samplers import basis_to_world, pdf_cosine_hemisphere, sample_cosine_hemisphere
-from .direct import SPLIT_LIGHT_BLOCKS, direct_from_light, direct_from_triangle
+from .direct import ENVIRONMENT_BLOCKS, SPLIT_LIGHT_BLOCKS, direct_from_environment, direct_from_light, \
+    direct_from_triangle
 from .emission import add_light_hits, add_sun_pickup, emission_at_hit
 from .features import Features
 from .materials import Materials, max_component
+from .textures import TextureSet, emission_at, hit_albedo, hit_emission
 from .roulette import survival_probability
 
 # Blocks of four sample dimensions (sampling/patterns.py): the camera's, then per bounce b one for next-event
@@ -60,6 +65,10 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
     HIT_LIGHTS = features.hittable_lights
     SUNS = features.suns
     INSTANCES = features.instances
+    TEXTURES = features.textures
+    ENV = features.environment
+    POINTS = features.points
+    ENV_NEE = features.environment_nee
     SPLIT = features.split_lights
     TREE = features.tree_lights
     # BSDF rays weigh hits by the light tree's pmf only where the tree picks every light (none are split).
@@ -73,8 +82,10 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
         geo: Geometry,
         inst: InstanceSet,
         mats: Materials,
+        tex: TextureSet,
         lights: LightSet,
         world: wp.vec3,
+        env: EnvironmentMap,
         cam: CameraParams,
         width: int,
         height: int,
@@ -117,7 +128,8 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
             prev_ns = wp.vec3(0.0, 0.0, 1.0)
 
             for bounce in range(max_bounces + 1):
-                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES), wp.static(WIDE))
+                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES), wp.static(WIDE),
+                                  wp.static(POINTS))
                 rays += 1
                 if wp.static(HIT_LIGHTS):
                     radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
@@ -131,6 +143,13 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                             break
                     # The uniform world is not light-sampled: cosine sampling finds it with full weight.
                     radiance += wp.cw_mul(throughput, world)
+                    if wp.static(ENV):
+                        if bounce > 0 or env.visible_camera != 0:
+                            w_env = float(1.0)
+                            if wp.static(ENV_NEE):
+                                if bounce > 0:
+                                    w_env = power_heuristic(bsdf_pdf, pdf_environment(env, direction))
+                            radiance += w_env * wp.cw_mul(throughput, environment_radiance(env, direction))
                     if wp.static(SUNS):
                         radiance += wp.cw_mul(throughput, add_sun_pickup(lights, direction, bounce == 0, bsdf_pdf,
                                                                          prev_p, prev_ns, wp.static(TREE_PMF)))
@@ -146,13 +165,18 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                     ns = hit_shading_normal(geo, inst, hit, winding_sign, n)
                 p, p_error = hit_position(geo, inst, hit)
 
-                radiance = emission_at_hit(mats, lights, hit, mat, cos_in, bounce, bsdf_pdf, prev_p, prev_ns,
-                                           throughput, radiance, wp.static(TREE))
+                le = mats.emission[mat]
+                if wp.static(TEXTURES):
+                    le = hit_emission(tex, inst, hit, mat, le)
+                radiance = emission_at_hit(le, lights, hit, cos_in, bounce, bsdf_pdf, prev_p, prev_ns, throughput,
+                                           radiance, wp.static(TREE))
 
                 if bounce == max_bounces:
                     break
 
                 rho = mats.albedo[mat]
+                if wp.static(TEXTURES):
+                    rho = hit_albedo(tex, inst, hit, mat, rho)
                 if max_component(rho) <= 0.0:
                     break
                 p_out = offset_ray_origin(p, p_error, n)
@@ -168,15 +192,21 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                     entry = choice.entry
                     # entry -1: the tree found no emitter that can light p.
                     if entry >= 0 and entry < lights.num_triangles:
-                        d = direct_from_triangle(geo, inst, mats, lights, lights.triangles[entry], choice.pmf, p,
-                                                 p_out, n, ns, rho, u_nee[0], u_nee[1], wp.static(INSTANCES),
-                                                 wp.static(WIDE))
+                        tri = lights.triangles[entry]
+                        ls = sample_triangle_light(tri, lights.triangle_pmf, lights.areas, geo.indices, geo.points,
+                                                   u_nee[0], u_nee[1])
+                        tri_mat = geo.triangle_material[tri]
+                        le_light = mats.emission[tri_mat]
+                        if wp.static(TEXTURES):  # emitters are never instanced (meshes.py flattens them)
+                            le_light = emission_at(tex, tri_mat, le_light, tri, False, ls.b0, ls.b1)
+                        d = direct_from_triangle(geo, inst, lights, tri, ls, le_light, choice.pmf, p, p_out, n, ns,
+                                                 rho, wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                     elif entry >= 0 and wp.static(OBJECTS_IN_CHOICE):
                         d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], choice.pmf, p,
                                               p_out, n, ns, rho, u_nee[0], u_nee[1], wp.static(INSTANCES),
-                                              wp.static(WIDE))
+                                              wp.static(WIDE), wp.static(POINTS))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
@@ -189,9 +219,17 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                             if k > 0:
                                 u_light = wp.static(draw)(sobol, index, pseed, SPLIT_LIGHT_BLOCKS + 16 * bounce + k)
                             d = direct_from_light(geo, inst, alight, alight.pmf, p, p_out, n, ns, rho, u_light[2],
-                                                  u_light[3], wp.static(INSTANCES), wp.static(WIDE))
+                                                  u_light[3], wp.static(INSTANCES), wp.static(WIDE),
+                                                  wp.static(POINTS))
                             radiance += wp.cw_mul(throughput, d.radiance)
                             rays += d.shadow_rays
+
+                if wp.static(ENV_NEE):
+                    u_env = wp.static(draw)(sobol, index, pseed, ENVIRONMENT_BLOCKS + bounce)
+                    d = direct_from_environment(geo, inst, env, p_out, n, ns, rho, u_env[0], u_env[1],
+                                                wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS))
+                    radiance += wp.cw_mul(throughput, d.radiance)
+                    rays += d.shadow_rays
 
                 # Continue by cosine sampling about the shading normal: f cos / pdf = albedo exactly.
                 local = sample_cosine_hemisphere(u_dir[0], u_dir[1])

@@ -20,6 +20,9 @@ class TriangleLightSample:
     """Unit geometric normal of the triangle (by winding; emission is two-sided)."""
     pdf_area: float
     """Probability density of ``position`` per unit area: pmf(triangle) / area(triangle)."""
+    b0: float
+    """The barycentrics of ``position`` (weights of the triangle's vertices 0 and 1), for a textured emitter."""
+    b1: float
 
 
 @wp.func
@@ -38,6 +41,8 @@ def sample_triangle_light(tri: int, pmf: wp.array(dtype=float), areas: wp.array(
     s.normal = wp.normalize(wp.cross(p1 - p0, p2 - p0))
     # The area comes from the host's float64 computation, the same number pdf_emissive_triangle uses.
     s.pdf_area = pmf[tri] / areas[tri]
+    s.b0 = b[0]
+    s.b1 = b[1]
     return s
 
 

@@ -11,10 +11,13 @@ import warp as wp
 from ..film.camera import CameraParams, camera_params
 from ..geometry.device_geometry import Geometry, InstanceSet
 from ..geometry.persistent import GeometryCache, geometry_key
+from ..geometry.points import upload_points
 from ..geometry.upload import upload_geometry
 from ..integrator.features import Features
 from ..integrator.materials import Materials, upload_materials
+from ..integrator.textures import TextureSet, upload_textures
 from ..lights.choice import LightSet
+from ..lights.environment import EnvironmentMap, upload_environment
 from ..lights.power import LightSelection, scene_lights
 from ..lights.upload import upload_lights
 from ..options import DEFAULT_OPTIONS, RenderOptions
@@ -32,6 +35,7 @@ class DeviceScene:
     num_triangles: int
     geometry: Geometry
     materials: Materials
+    textures: TextureSet
     light_set: LightSet
     selection: LightSelection
     light_bvh: wp.Bvh
@@ -39,6 +43,7 @@ class DeviceScene:
     keep_alive: list
     """Warp objects the structs refer to by id (meshes, BVHs), which must outlive them."""
     world: wp.vec3
+    environment: EnvironmentMap
     camera: CameraParams
     reused_geometry: bool = False
     """Whether ``geometry`` and ``instances`` came from a persistent.GeometryCache."""
@@ -68,6 +73,7 @@ def upload_scene(scene: Scene, device: str, features: Features, options: RenderO
     geo.indices = meshes.indices
     geo.vertex_normals = meshes.vertex_normals
     geo.triangle_material = device_array(scene.triangle_material, wp.int32, device)
+    geo.point_cloud, point_objects = upload_points(scene, device)
     lights = upload_lights(scene, emitters, features.tree_lights, device)
     return DeviceScene(
         device=device,
@@ -76,12 +82,14 @@ def upload_scene(scene: Scene, device: str, features: Features, options: RenderO
         num_triangles=len(scene.triangles),
         geometry=geo,
         materials=upload_materials(scene, device),
+        textures=upload_textures(scene, device),
         light_set=lights.light_set,
         selection=lights.selection,
         light_bvh=lights.light_bvh,
         instances=meshes.instances,
-        keep_alive=meshes.keep_alive,
+        keep_alive=meshes.keep_alive + point_objects,
         reused_geometry=reused,
         world=wp.vec3(*scene.world_radiance),
+        environment=upload_environment(scene, scene.textures.luminance, device),
         camera=camera_params(scene.camera, scene.film, device),
     )

@@ -57,8 +57,11 @@ class Renderer:
         self.film = Film(self.region[2], self.region[3], device, transparent=self.scene.film.transparent)
         # Nothing emits and the world is black: every path carries zero, so the image is black at once (a
         # transparent film still needs its camera rays for the alpha).
-        self.nothing_emits = (not np.any(self.scene.material_emission > 0) and len(self.scene.lights) == 0
-                              and not np.any(self.scene.world_radiance > 0) and not self.scene.film.transparent)
+        sc = self.scene
+        self.nothing_emits = (not np.any(sc.material_emission > 0) and len(sc.lights) == 0
+                              and not np.any(np.diff(sc.textures.material_emission_terms, axis=1))
+                              and not np.any(sc.world_radiance > 0) and not np.any(sc.environment.pixels[..., :3] > 0)
+                              and not sc.film.transparent)
         self.threads = 1 if self.gpu else max(1, threads or cpu_threads())
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         self.active_mask = np.ones((self.region[3], self.region[2]), bool)
@@ -85,7 +88,8 @@ class Renderer:
         wp.launch(
             self.kernel,
             dim=count,
-            inputs=[d.geometry, d.instances, d.materials, d.light_set, d.world, d.camera, d.width, d.height,
+            inputs=[d.geometry, d.instances, d.materials, d.textures, d.light_set, d.world, d.environment, d.camera,
+                    d.width, d.height,
                     wp.vec4i(*self.region), self._active, pixel_offset, base, first_sample, num_samples,
                     self.seed, self.max_bounces, self.film.arrays, self._sobol],
             device=self.device,

@@ -2,4 +2,5 @@
 named twin (samplers.py: cosine hemisphere, disks, triangles, cones, discrete distributions; the spherical
 rectangle in spherical_rectangle.py), the MIS weight that combines two strategies (mis.py), and the two sample
 patterns that feed them, Owen-scrambled Sobol and independent random numbers (patterns.py, with sobol.py's
-machinery). Pure functions: nothing here knows about scenes or devices."""
+machinery), and images looked up as Cycles looks them up (image_lookup.py). Pure functions: nothing here knows
+about scenes or devices."""

@@ -89,15 +89,35 @@ def pdf_triangle_uniform(area: float) -> float:
 def sample_discrete_cdf(cdf: wp.array(dtype=float), count: int, u: float) -> int:
     """Index i with probability cdf[i] - cdf[i-1], by binary search for the first cdf[i] > u.
     ``cdf`` is inclusive and ends at exactly 1; zero-probability entries are never returned."""
+    return sample_cdf_range(cdf, 0, count, u)
+
+
+@wp.func
+def sample_cdf_range(cdf: wp.array(dtype=float), start: int, count: int, u: float) -> int:
+    """:func:`sample_discrete_cdf` of the ``count`` entries from ``start`` (one row of a table of CDFs),
+    numbered from 0."""
     lo = int(0)
     hi = count - 1
     while lo < hi:
         mid = (lo + hi) // 2
-        if cdf[mid] > u:
+        if cdf[start + mid] > u:
             hi = mid
         else:
             lo = mid + 1
     return lo
+
+
+@wp.func
+def remap_in_cdf_cell(cdf: wp.array(dtype=float), start: int, i: int, u: float) -> float:
+    """The position of ``u`` within the CDF step of entry i (a fresh uniform number in [0, 1)), so that one
+    number picks a cell and a point inside it."""
+    lo = float(0.0)
+    if i > 0:
+        lo = cdf[start + i - 1]
+    width = cdf[start + i] - lo
+    if width <= 0.0:
+        return 0.5
+    return wp.clamp((u - lo) / width, 0.0, 0.99999994)
 
 
 @wp.func

@@ -7,8 +7,25 @@ per repair, before anything is uploaded. Nothing here knows about BVHs, lights' 
 """
 
 from .normals import split_corner_normals
-from .numpy_scene import DEFAULT_ALBEDO, LIGHT_FLAGS, LIGHT_KINDS, Camera, Film, Instances, Lights, Scene
+from .numpy_scene import (
+    DEFAULT_ALBEDO,
+    FACTOR_SOURCES,
+    IMAGE_EXTENSION,
+    IMAGE_INTERPOLATION,
+    LIGHT_FLAGS,
+    LIGHT_KINDS,
+    TEXTURE_CHANNELS,
+    Camera,
+    Environment,
+    Film,
+    Instances,
+    Lights,
+    Points,
+    Scene,
+    Textures,
+)
 from .validate import sanitize_scene
 
-__all__ = ["DEFAULT_ALBEDO", "LIGHT_FLAGS", "LIGHT_KINDS", "Camera", "Film", "Instances", "Lights", "Scene",
-           "sanitize_scene", "split_corner_normals"]
+__all__ = ["DEFAULT_ALBEDO", "FACTOR_SOURCES", "IMAGE_EXTENSION", "IMAGE_INTERPOLATION", "LIGHT_FLAGS",
+           "LIGHT_KINDS", "TEXTURE_CHANNELS", "Camera", "Environment", "Film", "Instances", "Lights", "Points", "Scene",
+           "Textures", "sanitize_scene", "split_corner_normals"]

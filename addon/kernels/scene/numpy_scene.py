@@ -152,6 +152,115 @@ class Instances:
         return len(self.mesh_vertex_start) - 1
 
 
+TEXTURE_CHANNELS = {"COLOR": 0, "ALPHA": 1, "LUMINANCE": 2}
+"""What a factor reads of its source's RGBA: the colour, the alpha (as grey), the colour's luminance (as grey:
+a colour socket read as a value)."""
+FACTOR_SOURCES = {"IMAGE": 0, "ATTRIBUTE": 1}
+IMAGE_INTERPOLATION = {"Closest": 0, "Linear": 1}
+IMAGE_EXTENSION = {"REPEAT": 0, "EXTEND": 1, "CLIP": 2, "MIRROR": 3}
+
+
+@dataclass
+class Textures:
+    """What materials read per hit: images, the triangles' UV maps and colour attributes per corner, and the
+    albedo and emission of each material that varies over its surface, as a sum of terms, each a constant
+    colour times a product of factors (an image or a colour attribute looked up at the hit). The node graph's
+    linear parts (Mix by a texture, Multiply, Mix Shader, Strength) become such sums at export.
+
+    A material whose term range is empty is constant: ``Scene.material_albedo`` (or ``material_emission``).
+    Those hold every material's mean over its surface too (each texture's mean colour), by which lights are
+    chosen. Images are scene-linear RGBA (sRGB decoded at export), row 0 at the bottom, as Blender stores them.
+    Corners are in triangle order, (b0, b1, 1 - b0 - b1) weighting corners 0, 1, 2 as for the normals."""
+
+    pixels: np.ndarray = field(default_factory=_zeros(0, 4))
+    """(P, 4) float32: every image's RGBA, one after the other, row by row from the bottom."""
+    image_start: np.ndarray = field(default_factory=_zeros(0, dtype=np.int64))
+    image_width: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    image_height: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    image_interpolation: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(I,) IMAGE_INTERPOLATION value."""
+    image_extension: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(I,) IMAGE_EXTENSION value: what lies outside [0, 1]²."""
+    image_names: list[str] = field(default_factory=list)
+    corner_uv: np.ndarray = field(default_factory=_zeros(0, 0, 3, 2))
+    """(L, T, 3, 2) float32: UV map l of each of the world mesh's T triangles, per corner."""
+    corner_colour: np.ndarray = field(default_factory=_zeros(0, 0, 3, 4))
+    """(C, T, 3, 4) float32: colour attribute c per corner, scene-linear RGBA."""
+    instance_corner_uv: np.ndarray = field(default_factory=_zeros(0, 0, 3, 2))
+    """(L, Ti, 3, 2): the same for the triangles of the instanced meshes (Instances.triangles)."""
+    instance_corner_colour: np.ndarray = field(default_factory=_zeros(0, 0, 3, 4))
+    uv_names: list[str] = field(default_factory=list)
+    """The name of each UV map l (for messages)."""
+    colour_names: list[str] = field(default_factory=list)
+    term_weight: np.ndarray = field(default_factory=_zeros(0, 3))
+    """(N, 3) float32 constant colour of each term (may be negative: a Mix is A + f (B - A))."""
+    term_factor_start: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int32))
+    """(N + 1,) where each term's factors start (and the end)."""
+    factor_source: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(F,) FACTOR_SOURCES value."""
+    factor_index: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(F,) the image, or the colour attribute (index into corner_colour's first axis)."""
+    factor_uv: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(F,) an image's UV map (index into corner_uv's first axis)."""
+    factor_mapping: np.ndarray = field(default_factory=_zeros(0, 2, 3))
+    """(F, 2, 3) float32 affine map of (u, v, 1) to the image's coordinates (a Mapping node, else identity)."""
+    factor_channel: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(F,) TEXTURE_CHANNELS value."""
+    factor_clamp: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(F,) 1: clamped to [0, 1] (a mix factor), 0: as it is."""
+    material_albedo_terms: np.ndarray = field(default_factory=_zeros(0, 2, dtype=np.int32))
+    """(M, 2) first and end term of each material's albedo (equal: constant)."""
+    material_emission_terms: np.ndarray = field(default_factory=_zeros(0, 2, dtype=np.int32))
+    luminance: np.ndarray = field(default_factory=lambda: np.array([0.2126729, 0.7151522, 0.0721750], np.float32))
+    """(3,) weights of a colour's luminance (the scene-linear space's Y row; Rec. 709 unless the exporter says)."""
+
+    @property
+    def varying(self) -> bool:
+        """Whether any material reads a texture or attribute (else the kernels carry no texture code)."""
+        return bool(np.any(np.diff(self.material_albedo_terms, axis=1))
+                    or np.any(np.diff(self.material_emission_terms, axis=1)))
+
+
+@dataclass
+class Environment:
+    """An equirectangular image around the scene (Blender's Environment Texture in the world): the radiance
+    that rays leaving the scene see in each direction is ``Scene.world_radiance`` plus the image's pixel there.
+    Direction d (world space) reads the image at (u, v) = (1/2 - atan2(y, x) / 2π, 1 - acos(z) / π) of
+    ``to_image`` d, Cycles' equirectangular mapping; u wraps, row 0 is the bottom (v = 0, the nadir)."""
+
+    pixels: np.ndarray = field(default_factory=_zeros(0, 0, 4))
+    """(H, W, 4) float32 scene-linear radiance (the world's Strength and colour factors multiplied in); empty:
+    no environment."""
+    interpolation: int = 1
+    """IMAGE_INTERPOLATION value."""
+    to_image: np.ndarray = field(default_factory=lambda: np.eye(3))
+    """(3, 3) float64 rotation from world directions to the image's (the inverse of a Mapping node's)."""
+    visible_camera: bool = True
+    """Camera rays see it (the world's Ray Visibility > Camera); it lights the scene either way."""
+    name: str = ""
+
+    @property
+    def present(self) -> bool:
+        return self.pixels.size > 0
+
+
+@dataclass
+class Points:
+    """Point clouds drawn as spheres, as Cycles draws them: P spheres in world space (relative to the scene's
+    ``origin``), each with its radius and material."""
+
+    centres: np.ndarray = field(default_factory=_zeros(0, 3))
+    """(P, 3) float32."""
+    radius: np.ndarray = field(default_factory=_zeros(0))
+    material: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(P,) int32 index into the material arrays."""
+    object: np.ndarray = field(default_factory=_zeros(0, dtype=np.int32))
+    """(P,) int32 index into ``Scene.object_names``."""
+
+    def __len__(self) -> int:
+        return len(self.radius)
+
+
 @dataclass
 class Scene:
     """Everything a render needs, as plain arrays. See the module docstring for the conventions."""
@@ -172,6 +281,12 @@ class Scene:
     film: Film = field(default_factory=Film)
     lights: Lights = field(default_factory=Lights)
     instances: Instances = field(default_factory=Instances)
+    textures: Textures = field(default_factory=Textures)
+    environment: Environment = field(default_factory=Environment)
+    points: Points = field(default_factory=Points)
+    """Point clouds, as spheres."""
+    """The world's environment image, if it has one (its constant part is ``world_radiance``)."""
+    """Images and per-corner data for materials that vary over their surface; empty when none does."""
     vertex_normals: np.ndarray | None = None
     """(V, 3) float32 shading normal of each vertex, interpolated over each triangle (smooth shading), or None:
     all faces flat. A zero normal shades with the triangle's own normal: the vertices of flat objects in a scene
@@ -232,6 +347,8 @@ class Scene:
         for k in ("object_names", "material_names"):
             kwargs[k] = [str(s) for s in kwargs.get(k, [])]
         kwargs["lights"].names = [str(s) for s in kwargs["lights"].names]
+        for k in ("image_names", "uv_names", "colour_names"):
+            setattr(kwargs["textures"], k, [str(s) for s in getattr(kwargs["textures"], k)])
         scene = cls(**kwargs)
         if "corner_normals" in legacy:
             scene.vertices, scene.triangles, scene.vertex_normals, _ = legacy_corners_as_vertices(
@@ -244,7 +361,8 @@ class Scene:
         return scene
 
 
-_NESTED = {"camera": Camera, "film": Film, "lights": Lights, "instances": Instances}
+_NESTED = {"camera": Camera, "film": Film, "lights": Lights, "instances": Instances, "textures": Textures,
+           "environment": Environment, "points": Points}
 
 
 def _scalar(a: np.ndarray):

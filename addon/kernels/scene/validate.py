@@ -14,7 +14,7 @@ import numpy as np
 import warp as wp
 
 from ..runtime import init_warp
-from .numpy_scene import LIGHT_KINDS, Instances, Lights, Scene
+from .numpy_scene import FACTOR_SOURCES, LIGHT_KINDS, Instances, Lights, Points, Scene, Textures
 
 MISSING_VERTEX, NON_FINITE, USABLE, UNSURE = 0, 1, 2, 3
 """What :func:`classify_triangles` says of a triangle: an index out of range; a NaN or infinite vertex; usable
@@ -185,6 +185,18 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
         warnings.append("the world colour was negative, NaN or infinite and was set to black")
         world = np.maximum(np.nan_to_num(world, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
 
+    environment = scene.environment
+    if environment.present:
+        px = environment.pixels
+        bad_env = ~np.isfinite(px) | (px < 0)
+        if bad_env.any():
+            warnings.append(f"{np.count_nonzero(bad_env.any(axis=-1))} texels of the environment "
+                            f"'{environment.name}' were negative, NaN or infinite and were set to 0")
+            environment = dataclasses.replace(environment, pixels=np.where(bad_env, 0.0, px).astype(np.float32))
+
+    points, point_warnings = sanitize_points(scene.points, scene.object_names, len(scene.material_albedo))
+    warnings += point_warnings
+
     if scene.width < 1 or scene.height < 1:
         raise ValueError(f"image size {scene.width} x {scene.height} has no pixels")
 
@@ -200,13 +212,21 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
 
     lights, light_warnings = sanitize_lights(scene.lights)
     warnings += light_warnings
-    instances, instance_warnings = sanitize_instances(scene.instances, scene.object_names, len(scene.material_albedo))
+    instances, instance_warnings, kept_instance_triangles = sanitize_instances(
+        scene.instances, scene.object_names, len(scene.material_albedo))
     warnings += instance_warnings
+    textures, texture_warnings = sanitize_textures(scene.textures, len(tri), None if all_kept else keep,
+                                                   len(scene.instances.triangles), kept_instance_triangles,
+                                                   len(scene.material_albedo))
+    warnings += texture_warnings
 
     cleaned = dataclasses.replace(
         scene,
         lights=lights,
         instances=instances,
+        textures=textures,
+        environment=environment,
+        points=points,
         vertex_normals=normals,
         triangles=kept(tri),
         triangle_material=kept(mat),
@@ -249,12 +269,13 @@ def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
     return out, warnings
 
 
-def sanitize_instances(inst: Instances, object_names: list[str], num_materials: int) -> tuple[Instances, list[str]]:
+def sanitize_instances(inst: Instances, object_names: list[str],
+                       num_materials: int) -> tuple[Instances, list[str], np.ndarray | None]:
     """The instanced meshes' bad triangles dropped (as for the world mesh), and instances whose transform is
-    not finite or not invertible."""
+    not finite or not invertible; with which of the triangles were kept (None: all)."""
     warnings: list[str] = []
     if len(inst) == 0:
-        return inst, warnings
+        return inst, warnings, None
     keep_tri = np.ones(len(inst.triangles), bool)
     mesh_of_tri = np.repeat(np.arange(inst.num_meshes), np.diff(inst.mesh_triangle_start))
     global_tri = inst.triangles + inst.mesh_vertex_start[:-1][mesh_of_tri, None]
@@ -287,4 +308,72 @@ def sanitize_instances(inst: Instances, object_names: list[str], num_materials: 
         instance_material_start=inst.instance_material_start[keep_inst],
         instance_object=inst.instance_object[keep_inst],
     )
+    return out, warnings, None if keep_tri.all() else keep_tri
+
+
+def sanitize_textures(tex: Textures, num_triangles: int, keep: np.ndarray | None, num_instance_triangles: int,
+                      keep_instanced: np.ndarray | None, num_materials: int) -> tuple[Textures, list[str]]:
+    """The per-corner arrays of the triangles that were kept, and NaN or infinite texels set to 0 (with a
+    warning naming the images). Indices out of range (a factor's image, UV map or attribute; a term range) are
+    an exporter bug: ValueError."""
+    warnings: list[str] = []
+    if not tex.varying:
+        return tex, warnings
+    for name, corners, count in (("corner_uv", tex.corner_uv, num_triangles),
+                                 ("corner_colour", tex.corner_colour, num_triangles),
+                                 ("instance_corner_uv", tex.instance_corner_uv, num_instance_triangles),
+                                 ("instance_corner_colour", tex.instance_corner_colour, num_instance_triangles)):
+        if len(corners) and corners.shape[1] != count:
+            raise ValueError(f"textures.{name} must have one row per triangle ({corners.shape[1]} for {count})")
+    n_images, n_factors = len(tex.image_width), len(tex.factor_source)
+    image_factor = tex.factor_source == FACTOR_SOURCES["IMAGE"]
+    n_uv = max(len(tex.corner_uv), len(tex.instance_corner_uv))
+    n_colour = max(len(tex.corner_colour), len(tex.instance_corner_colour))
+    checks = {
+        "a factor's image": np.any(image_factor & ((tex.factor_index < 0) | (tex.factor_index >= n_images))),
+        "a factor's UV map": np.any(image_factor & ((tex.factor_uv < 0) | (tex.factor_uv >= n_uv))),
+        "a factor's colour attribute": np.any(~image_factor
+                                              & ((tex.factor_index < 0) | (tex.factor_index >= n_colour))),
+        "a term's factors": np.any(tex.term_factor_start < 0) or np.any(tex.term_factor_start > n_factors)
+        or len(tex.term_factor_start) != len(tex.term_weight) + 1,
+        "the materials' terms": len(tex.material_albedo_terms) != num_materials
+        or len(tex.material_emission_terms) != num_materials
+        or np.any(tex.material_albedo_terms > len(tex.term_weight))
+        or np.any(tex.material_emission_terms > len(tex.term_weight)),
+    }
+    bad = [what for what, failed in checks.items() if failed]
+    if bad:
+        raise ValueError(f"textures: {', '.join(bad)} index something that does not exist")
+    out = tex
+    finite = np.isfinite(tex.pixels)
+    if not finite.all():
+        rows = ~finite.all(axis=1)
+        image_of_row = np.searchsorted(tex.image_start, np.flatnonzero(rows), side="right") - 1
+        names = ", ".join(tex.image_names[i] for i in np.unique(image_of_row)[:5])
+        warnings.append(f"{np.count_nonzero(rows)} texels with NaN or infinite values were set to 0 (images: {names})")
+        out = dataclasses.replace(out, pixels=np.where(finite, tex.pixels, 0.0).astype(np.float32))
+    if keep is not None:
+        out = dataclasses.replace(out, corner_uv=out.corner_uv[:, keep], corner_colour=out.corner_colour[:, keep])
+    if keep_instanced is not None:
+        out = dataclasses.replace(out, instance_corner_uv=out.instance_corner_uv[:, keep_instanced],
+                                  instance_corner_colour=out.instance_corner_colour[:, keep_instanced])
     return out, warnings
+
+
+def sanitize_points(points: Points, object_names: list[str], num_materials: int) -> tuple[Points, list[str]]:
+    """Spheres with a NaN or infinite centre or radius, or a radius of 0 or less, dropped with a warning (a
+    sphere of radius 0 is nothing to hit); a material index out of range is an exporter bug (ValueError)."""
+    warnings: list[str] = []
+    if len(points) == 0:
+        return points, warnings
+    if np.any((points.material < 0) | (points.material >= num_materials)):
+        raise ValueError("points.material indexes a material that does not exist")
+    finite = np.all(np.isfinite(points.centres), axis=1) & np.isfinite(points.radius)
+    keep = finite & (np.where(finite, points.radius, 0.0) > 0.0)
+    if keep.all():
+        return points, warnings
+    for what, mask in (("a NaN or infinite position or radius", ~finite), ("a radius of 0 or less", finite & ~keep)):
+        if mask.any():
+            warnings.append(f"{np.count_nonzero(mask)} points with {what} were dropped "
+                            f"(objects: {_names(object_names, points.object[mask], 'object')})")
+    return Points(points.centres[keep], points.radius[keep], points.material[keep], points.object[keep]), warnings
