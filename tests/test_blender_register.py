@@ -67,3 +67,39 @@ def test_register_unregister_register(bpy_addon, tmp_path):
     scene.warptrace.samples = 2
     image = render_to_exr(bpy, str(tmp_path / "again.exr"))
     assert np.allclose(image[..., :3], 0.5)
+
+
+MISSING_WARP = r"""
+import sys
+sys.modules["warp"] = None  # as if warp-lang were not installed: every import of it fails
+sys.path.insert(0, ROOT)
+import bpy
+import addon
+addon.register()
+scene = bpy.context.scene
+scene.render.engine = "WARPTRACE"
+scene.render.resolution_x = scene.render.resolution_y = 8
+try:
+    bpy.ops.render.render()
+    print("RENDER FINISHED")
+except RuntimeError as e:
+    print("RENDER ERROR:", e)
+"""
+
+
+def test_missing_warp_is_one_clear_line(tmp_path):
+    """Without warp-lang the engine still registers (so '-E WARPTRACE' and the engine menu find it), start-up
+    prints one line naming the fix, and a render fails with that line, not with a traceback."""
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    proc = subprocess.run([sys.executable, "-c", MISSING_WARP.replace("ROOT", repr(ROOT))], capture_output=True,
+                          text=True, timeout=300)
+    out = proc.stdout + proc.stderr
+    fix = "-m pip install warp-lang==1.19.0"
+    assert proc.returncode == 0, out
+    assert sum(fix in line for line in proc.stderr.splitlines()) == 1, proc.stderr
+    assert "RENDER ERROR:" in proc.stdout and fix in proc.stdout, out
+    assert "Traceback" not in out and "ModuleNotFoundError" not in out, out

@@ -172,3 +172,22 @@ def test_sampling_settings_reach_the_renderer(bpy_addon, tmp_path):
         assert last_render["mean_pixel_samples"] == 8
     assert np.array_equal(images["SOBOL_BURLEY"][0], images["SOBOL_BURLEY"][1])
     assert not np.array_equal(images["SOBOL_BURLEY"][0], images["RANDOM"][0])
+
+
+def test_stats_line_says_remaining_time_memory_and_warnings(bpy_addon):
+    """The render window's header while sampling: Cycles' Remaining estimate (elapsed x the part left over the
+    part done), the count of warnings waiting in the Info editor, and the memory the render holds (what
+    update_memory_stats receives: the scene's arrays, BVHs and the film)."""
+    from addon.engine.final_render import clock, stats_line
+    from addon.kernels import Renderer
+    from addon.kernels.render.progressive import Progress
+    from support.analytic_scenes import furnace
+
+    line = stats_line(Progress(samples_done=32, samples_total=128, elapsed=21.4, time_limit=0.0), 128, "CPU", 2)
+    assert line == "Warp Trace | Remaining:01:04.20 | Sample 32/128 | CPU | 2 warnings (see the Info editor)", line
+    assert "Remaining" not in stats_line(Progress(128, 128, 30.0, 0.0), 128, "CPU")
+    assert clock(3725.5) == "1:02:05.50"
+    with Renderer(furnace(0.5, 1.0, size=64)) as r:
+        film = 64 * 64 * (32 + 24 + 4 + 8)  # sums (vec4d), squares (vec3d), counts, rays
+        held = r.device_bytes()
+    assert film < held < film + 2**20, held

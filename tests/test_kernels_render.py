@@ -181,6 +181,22 @@ def test_overflowing_samples_are_counted_and_kept_off_the_film(device):
     print(f"\nMEASURED overflowing furnace on {device}: {bad} of 64 samples counted as non-finite, film finite")
 
 
+def test_absurd_emission_is_warned_and_rendered_as_set():
+    """Emission of 1e30 (a typo for 1e3, or a unit mistake) renders as set, as in Cycles, but is named in one
+    warning; a light alike; an ordinary bright emitter (1e6) is not warned about."""
+    from addon.kernels.scene import sanitize_scene
+
+    scene, _ = plane_under_point_lights(2)
+    scene = dataclasses.replace(scene, material_emission=np.array([[1e30, 1e30, 1e30]], np.float32),
+                                material_names=["typo"])
+    scene.lights.radiance[0] = 1e6
+    scene.lights.radiance[1] = 1e31
+    clean, warnings = sanitize_scene(scene)
+    assert clean.material_emission[0, 0] == np.float32(1e30)
+    assert [w for w in warnings if "emission above 1e+12" in w and "(materials: typo)" in w], warnings
+    assert [w for w in warnings if w.startswith("1 light(s) brighter") and "(Point.1)" in w], warnings
+
+
 def test_rgba_is_the_films_mean_and_coverage(device):
     """The pass Blender receives (film.rgba) holds each pixel's mean radiance (film.mean) and, with a
     transparent film, its coverage (film.alpha), both as float32 of the same float64 estimates: exactly."""
@@ -197,3 +213,29 @@ def test_rgba_is_the_films_mean_and_coverage(device):
         np.testing.assert_array_equal(rgba[..., 3], alpha.astype(np.float32) if transparent else 1.0)
         if transparent:
             assert 0 < alpha.mean() < 1, "the sphere covers part of the frame"
+
+
+QUIET_START = r"""
+import os, sys
+sys.path.insert(0, ROOT)
+from addon.kernels.runtime import NO_CUDA_DRIVER, init_warp, without_line
+init_warp()
+without_line("drop me", lambda: os.write(2, b"keep this line\nplease drop me\n"))
+print("started")
+"""
+
+
+def test_a_start_without_a_gpu_says_nothing_of_cuda():
+    """Warp's native notice that a machine has no CUDA driver (printed on every start of a CPU-only machine,
+    where rendering on the CPU is what should happen) is dropped; anything else native code writes to stderr
+    while Warp starts is kept."""
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    proc = subprocess.run([sys.executable, "-c", QUIET_START.replace("ROOT", repr(ROOT))], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0 and "started" in proc.stdout, proc.stderr
+    assert "CUDA driver" not in proc.stderr, proc.stderr
+    assert "keep this line" in proc.stderr and "drop me" not in proc.stderr, proc.stderr

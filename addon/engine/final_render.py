@@ -84,7 +84,8 @@ def _render(engine, depsgraph) -> None:
         for message in renderer.warnings:
             log.warn(message)
         log.report_to(engine)
-        outcome = _render_passes(engine, renderer, settings, device_name, first_sample, samples)
+        outcome = _render_passes(engine, renderer, settings, device_name, first_sample, samples,
+                                 len(log.messages))
         last_render.clear()
         mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
@@ -117,18 +118,38 @@ def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
     return cache
 
 
-def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int):
+def stats_line(progress, samples: int, device_name: str, warnings: int = 0) -> str:
+    """What the render window's header says while sampling, in Cycles' words: the sample, the time remaining
+    (from the progress so far), the device, and how many warnings the Info editor holds."""
+    remaining = ""
+    if 0.0 < progress.fraction < 1.0:
+        remaining = f"Remaining:{clock(progress.elapsed * (1.0 - progress.fraction) / progress.fraction)} | "
+    said = f" | {warnings} warning{'s' if warnings != 1 else ''} (see the Info editor)" if warnings else ""
+    return f"Warp Trace | {remaining}Sample {progress.samples_done}/{samples} | {device_name}{said}"
+
+
+def clock(seconds: float) -> str:
+    """Seconds as Blender writes a duration: [H:]MM:SS.ss."""
+    minutes, s = divmod(max(seconds, 0.0), 60.0)
+    hours, minutes = divmod(int(minutes), 60)
+    return f"{hours}:{minutes:02d}:{s:05.2f}" if hours else f"{minutes:02d}:{s:05.2f}"
+
+
+def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int, warnings: int = 0):
     # begin_result's rectangle is relative to the render region (Blender's border), which the film covers.
     width, height = renderer.region[2], renderer.region[3]
     result = engine.begin_result(0, 0, width, height)
     combined = result.layers[0].passes["Combined"]
 
+    memory = renderer.device_bytes() / 2**20
+
     def on_update(progress):
         compat.write_pass(combined, renderer.film.rgba())
         engine.update_result(result)
         engine.update_progress(progress.fraction)
-        engine.update_stats("", f"Warp Trace | Sample {progress.samples_done}/{samples} | "
-                                f"{progress.elapsed:.1f} s | {device_name}")
+        # Blender shows its own Time; Cycles adds Remaining and its memory (update_memory_stats, in MiB).
+        engine.update_memory_stats(memory_used=memory, memory_peak=memory)
+        engine.update_stats("", stats_line(progress, samples, device_name, warnings))
 
     try:
         outcome = render_progressive(

@@ -4,6 +4,8 @@ needs of its runtime."""
 from __future__ import annotations
 
 import os
+import sys
+import tempfile
 
 import numpy as np
 import warp as wp
@@ -11,13 +13,44 @@ import warp as wp
 _initialized = False
 
 
+NO_CUDA_DRIVER = "Could not find or load the NVIDIA CUDA driver"
+"""What Warp's native library writes to stderr on every start on a machine without a GPU driver, where
+warptrace renders on the CPU as it should: dropped, every other line of the start kept."""
+
+
 def init_warp() -> None:
-    """Initialize Warp once, quietly (Blender's console is no place for Warp's banner)."""
+    """Initialize Warp once, quietly (Blender's console is no place for Warp's banner, nor for its notice that a
+    CPU-only machine has no CUDA driver)."""
     global _initialized
     if not _initialized:
         wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
-        wp.init()
+        without_line(NO_CUDA_DRIVER, wp.init)
         _initialized = True
+
+
+def without_line(text: str, call) -> None:
+    """Run ``call`` with the process's stderr (file descriptor 2, where native code writes) caught in a temporary
+    file, then write what it caught back to stderr less the lines that contain ``text``."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all (a GUI on Windows): nothing to filter
+        call()
+        return
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            call()
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        kept = [line for line in caught.read().decode("utf-8", "replace").splitlines(keepends=True)
+                if text not in line]
+    if kept:
+        sys.stderr.write("".join(kept))
+        sys.stderr.flush()
 
 
 def cpu_threads() -> int:
@@ -43,3 +76,24 @@ def device_array(a: np.ndarray, dtype, device: str) -> wp.array:
     if not len(a):
         a = np.zeros((1,) + a.shape[1:], a.dtype)
     return wp.array(a, dtype=dtype, device=device, copy=False)
+
+
+def device_bytes(obj, seen: set | None = None) -> int:
+    """Bytes of the Warp arrays ``obj`` holds: an array, or a Warp struct, dataclass, list, tuple or dict of
+    them, searched through (each array counted once): what a render keeps on its device."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return 0
+    seen.add(id(obj))
+    if isinstance(obj, wp.array):
+        return int(obj.capacity or 0)
+    if isinstance(obj, (list, tuple)):
+        return sum(device_bytes(x, seen) for x in obj)
+    if isinstance(obj, dict):
+        return sum(device_bytes(x, seen) for x in obj.values())
+    fields = getattr(getattr(obj, "_cls", None), "vars", None)  # a Warp struct instance
+    if fields is not None:
+        return sum(device_bytes(getattr(obj, name), seen) for name in fields)
+    if hasattr(obj, "__dataclass_fields__"):
+        return sum(device_bytes(getattr(obj, name), seen) for name in obj.__dataclass_fields__)
+    return 0

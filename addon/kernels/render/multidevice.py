@@ -128,6 +128,10 @@ class MultiDeviceRenderer:
     def active_mask(self) -> np.ndarray:
         return self.renderers[0].active_mask
 
+    def device_bytes(self) -> int:
+        """Bytes held on all devices together (each one's scene and film)."""
+        return sum(r.device_bytes() for r in self.renderers)
+
     def close(self) -> None:
         for r in self.renderers:
             r.close()

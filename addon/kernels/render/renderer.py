@@ -18,7 +18,7 @@ from ..geometry.persistent import GeometryCache
 from ..integrator.features import features_of
 from ..integrator.path import device_kernel, load_kernels
 from ..options import DEFAULT_OPTIONS, RenderOptions
-from ..runtime import cpu_threads, init_warp
+from ..runtime import cpu_threads, device_bytes, init_warp
 from ..sampling.sobol import sobol_table_array
 from ..scene import Scene, sanitize_scene
 from .device_scene import upload_scene
@@ -127,6 +127,10 @@ class Renderer:
             counts[self.active_mask.reshape(-1)] += count
             self.film.counts.assign(counts)
         self.film.samples += count
+
+    def device_bytes(self) -> int:
+        """Bytes this render holds on its device: the scene's arrays and BVHs, the film, the sample tables."""
+        return device_bytes([self.dscene, vars(self.film), self._sobol, self._active])
 
     def close(self) -> None:
         if self._pool is not None:

@@ -16,6 +16,11 @@ import warp as wp
 from ..runtime import init_warp
 from .numpy_scene import FACTOR_SOURCES, LIGHT_KINDS, Instances, Lights, Points, Scene, Textures
 
+ABSURD_RADIANCE = 1e12
+"""Emitted radiance past which a material or light is warned about (rendered as set): brighter than the sun's
+disk in any unit a scene uses (the brightest of our own test lights, a 2 mm bulb, has 1e6), and within a few
+bounces of the 3.4e38 where float32 samples overflow and are counted as black. Cycles renders it silently."""
+
 MISSING_VERTEX, NON_FINITE, USABLE, UNSURE = 0, 1, 2, 3
 """What :func:`classify_triangles` says of a triangle: an index out of range; a NaN or infinite vertex; usable
 (a normal float32 can compute, decided in float32 alone); or to be decided by :func:`usable_in_part`."""
@@ -179,6 +184,12 @@ def sanitize_scene(scene: Scene) -> tuple[Scene, list[str]]:
             "negative, NaN or infinite emission was set to 0 (materials: "
             f"{_names(scene.material_names, np.flatnonzero(bad_emission), 'material')})")
     emission = np.maximum(emission, 0.0)
+    absurd = np.any(emission > ABSURD_RADIANCE, axis=1) & ~bad_emission
+    if absurd.any():
+        warnings.append(
+            f"emission above {ABSURD_RADIANCE:g}, far beyond any real light, is rendered as set, but its light "
+            "may overflow float32 (samples past 3.4e38 count as black) (materials: "
+            f"{_names(scene.material_names, np.flatnonzero(absurd), 'material')})")
 
     world = scene.world_radiance
     if not np.all(np.isfinite(world)) or np.any(world < 0):
@@ -261,6 +272,11 @@ def sanitize_lights(lights: Lights) -> tuple[Lights, list[str]]:
         if mask.any():
             names = ", ".join(lights.names[i] for i in np.flatnonzero(mask)[:5])
             warnings.append(f"{np.count_nonzero(mask)} light(s) with {why} skipped ({names})")
+    absurd = finite & np.any(radiance > ABSURD_RADIANCE, axis=1)
+    if absurd.any():
+        names = ", ".join(lights.names[i] for i in np.flatnonzero(absurd)[:5])
+        warnings.append(f"{np.count_nonzero(absurd)} light(s) brighter than a radiance of {ABSURD_RADIANCE:g}, far "
+                        f"beyond any real light, rendered as set, but their light may overflow float32 ({names})")
     keep = finite & ~flat & ~dark  # black lights are dropped silently: they cost nothing, as they should
     out = dataclasses.replace(lights, radiance=radiance.astype(np.float32), names=list(lights.names))
     for f in dataclasses.fields(Lights):
