@@ -29,6 +29,13 @@ def engine_selectable(bpy) -> bool:
     return render.engine == ENGINE
 
 
+def device_drawn(bpy) -> bool:
+    """Whether warptrace's Device setting is drawn in Blender's top render panel (appended, as Cycles does)."""
+    from addon.engine.ui import draw_device
+
+    return draw_device in getattr(bpy.types.RENDER_PT_context.draw, "_draw_funcs", [])
+
+
 def panels_listing_engine(bpy):
     """Blender's panels (not ours) that list the engine in their COMPAT_ENGINES."""
     from addon.engine.ui import PANELS
@@ -48,8 +55,10 @@ def test_register_unregister_register(bpy_addon, tmp_path):
                   "RENDER_PT_output"):
         assert panel in shown, f"Blender's {panel} is not shown for the engine"
     assert bpy.types.RENDER_PT_warptrace_sampling.is_registered
+    assert device_drawn(bpy), "the Device setting is not under the Render Engine selector"
 
     addon.unregister()
+    assert not device_drawn(bpy), "unregister left the Device setting in Blender's render panel"
     assert not engine_registered(bpy) and not engine_selectable(bpy)
     assert not hasattr(bpy.types.Scene, "warptrace")
     assert panels_listing_engine(bpy) == [], "unregister left the engine in panels' COMPAT_ENGINES"

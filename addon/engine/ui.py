@@ -80,20 +80,42 @@ class RENDER_PT_warptrace_film(WarptracePanel, bpy.types.Panel):
         self.layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
-class RENDER_PT_warptrace_device(WarptracePanel, bpy.types.Panel):
-    bl_label = "Device"
-    PROPS = ("device",)
+class RENDER_PT_warptrace_performance(WarptracePanel, bpy.types.Panel):
+    bl_label = "Performance"
+    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        super().draw(context)
-        if context.scene.warptrace.device == "MULTI_CUDA":
-            self.layout.prop(context.scene.warptrace, "cuda_devices")
-        # Blender's own setting, as Cycles shows it (Performance > Final Render): keep the BVHs between renders.
-        self.layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
+        pass  # as Cycles': the settings are in its sub-panels
+
+
+class RENDER_PT_warptrace_performance_final_render(WarptracePanel, bpy.types.Panel):
+    bl_label = "Final Render"
+    bl_parent_id = "RENDER_PT_warptrace_performance"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        # Blender's own setting, where Cycles shows it: keep the BVHs between renders.
+        layout.column().prop(context.scene.render, "use_persistent_data", text="Persistent Data")
+
+
+def draw_device(self, context):
+    """The Device setting under the Render Engine selector, where Cycles draws its own (appended to Blender's
+    RENDER_PT_context while warptrace is registered)."""
+    if context.engine != ENGINE_ID:
+        return
+    layout = self.layout
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    col = layout.column()
+    col.prop(context.scene.warptrace, "device")
+    if context.scene.warptrace.device == "MULTI_CUDA":
+        col.prop(context.scene.warptrace, "cuda_devices")
 
 
 PANELS = (RENDER_PT_warptrace_sampling, RENDER_PT_warptrace_sample_subset, RENDER_PT_warptrace_light_paths,
-          RENDER_PT_warptrace_film, RENDER_PT_warptrace_device)
+          RENDER_PT_warptrace_film, RENDER_PT_warptrace_performance, RENDER_PT_warptrace_performance_final_render)
+"""In Cycles' order: Sampling, Light Paths, Film, Performance."""
 
 _made_compatible: list = []
 
@@ -112,6 +134,7 @@ def blender_panels_for_engine() -> list:
 def register():
     for panel in PANELS:
         bpy.utils.register_class(panel)
+    bpy.types.RENDER_PT_context.append(draw_device)
     for panel in blender_panels_for_engine():
         if ENGINE_ID not in panel.COMPAT_ENGINES:
             panel.COMPAT_ENGINES.add(ENGINE_ID)
@@ -119,6 +142,7 @@ def register():
 
 
 def unregister():
+    bpy.types.RENDER_PT_context.remove(draw_device)
     while _made_compatible:
         _made_compatible.pop().COMPAT_ENGINES.discard(ENGINE_ID)
     for panel in reversed(PANELS):

@@ -1,7 +1,8 @@
 """The device geometry of the last render, kept for the next one (Blender's Persistent Data).
 
-With Render Properties > Device > Persistent Data on, Blender keeps the render engine between renders (an
-animation's frames, a re-render after a material or light change), and so the engine keeps one of these.
+With Render Properties > Performance > Final Render > Persistent Data on, Blender keeps the render engine
+between renders (an animation's frames, a re-render after a material or light change), and so the engine
+keeps one of these.
 A render whose sanitized geometry is the same, on the same device with the same BVH options, reuses the
 triangle BVHs, vertices, normals and instances that the last render uploaded, and skips their build (most of
 the time before the first sample of a large mesh: docs/decisions.md). Materials, lights, world, camera and
