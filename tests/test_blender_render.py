@@ -191,3 +191,51 @@ def test_stats_line_says_remaining_time_memory_and_warnings(bpy_addon):
         film = 64 * 64 * (32 + 24 + 4 + 8)  # sums (vec4d), squares (vec3d), counts, rays
         held = r.device_bytes()
     assert film < held < film + 2**20, held
+
+
+INTERRUPTED = r"""
+import os, sys, threading, time, signal
+sys.path.insert(0, ROOT)
+import bpy
+import addon
+addon.register()
+bpy.ops.wm.open_mainfile(filepath=CORNELL)
+scene = bpy.context.scene
+scene.render.engine = "WARPTRACE"
+scene.render.resolution_percentage = 25
+scene.warptrace.samples = 1 << 20
+scene.warptrace.use_adaptive_sampling = False
+scene.render.filepath = OUT
+scene.render.image_settings.file_format = "PNG"
+if DELAY == -1:
+    scene.warptrace.samples = 2
+else:  # Ctrl+C from the terminal, DELAY seconds after Blender hands the render to the engine
+    bpy.app.handlers.render_pre.append(
+        lambda *args: threading.Timer(DELAY, lambda: os.kill(os.getpid(), signal.SIGINT)).start())
+bpy.ops.render.render(write_still=True)
+print("RENDER RETURNED")
+"""
+
+
+def test_ctrl_c_in_the_bpy_module_cancels_and_keeps_the_image(bpy_addon, tmp_path):
+    """SIGINT while bpy.ops.render.render samples (a script run in a terminal, Ctrl+C) ends the render as Esc
+    does: the call returns, the partial image is written and the report says cancelled, with no
+    KeyboardInterrupt traceback (without final_render.interrupt_stops it fails: the interrupt breaks off the
+    pass instead)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import CORNELL_BLEND, ROOT
+
+    def run(delay, out):
+        script = (INTERRUPTED.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
+                  .replace("OUT", repr(str(out))).replace("DELAY", repr(delay)))
+        proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+        log = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "RENDER RETURNED" in proc.stdout, log
+        assert "KeyboardInterrupt" not in log and "Traceback" not in log, log
+        return log
+
+    run(-1, tmp_path / "warm.png")  # compiles the kernels if they are not cached yet
+    log = run(2.0, tmp_path / "partial.png")
+    assert "(cancelled)" in log and (tmp_path / "partial.png").exists(), log

@@ -7,7 +7,10 @@ problem becomes a message through ``RenderEngine.report``.
 
 from __future__ import annotations
 
+import signal
+import threading
 import traceback
+from contextlib import contextmanager
 
 from ..kernels import describe_device, render_progressive
 from ..kernels.geometry.persistent import GeometryCache
@@ -27,8 +30,12 @@ last_render: dict = {}
 
 
 def render(engine, depsgraph) -> None:
+    interrupted = threading.Event()
     try:
-        _render(engine, depsgraph)
+        with interrupt_stops(interrupted):
+            _render(engine, depsgraph, lambda: interrupted.is_set() or engine.test_break())
+    except KeyboardInterrupt:  # a Ctrl+C that came before the handler above was in place: a cancel all the same
+        engine.report({"INFO"}, "Warp Trace: cancelled (Ctrl+C)")
     except Exception as e:  # never take Blender down: say what went wrong
         traceback.print_exc()
         engine.report({"ERROR"}, f"Warp Trace: render failed: {type(e).__name__}: {e}")
@@ -43,7 +50,7 @@ def sample_subset(settings) -> tuple[int, int]:
     return first, max(0, min(first + settings.sample_subset_length, settings.samples) - first)
 
 
-def _render(engine, depsgraph) -> None:
+def _render(engine, depsgraph, should_stop) -> None:
     settings = depsgraph.scene_eval.warptrace
     first_sample, samples = sample_subset(settings)
     if samples == 0:
@@ -60,6 +67,8 @@ def _render(engine, depsgraph) -> None:
         return
     # The render result must have the size Blender expects for this render.
     scene.width, scene.height = engine.resolution_x, engine.resolution_y
+    if cancelled_before_sampling(engine, should_stop, log):
+        return
 
     devices, warning = resolve_devices(settings.device, settings.cuda_devices)
     if warning:
@@ -68,6 +77,8 @@ def _render(engine, depsgraph) -> None:
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
     for device in devices:
         load_kernels(device, features_of(scene, settings.sampling_pattern, device))
+    if cancelled_before_sampling(engine, should_stop, log):
+        return
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     cache = persistent_geometry(engine, depsgraph.scene_eval.render.use_persistent_data and len(devices) == 1)
     if len(devices) > 1:
@@ -85,7 +96,7 @@ def _render(engine, depsgraph) -> None:
             log.warn(message)
         log.report_to(engine)
         outcome = _render_passes(engine, renderer, settings, device_name, first_sample, samples,
-                                 len(log.messages))
+                                 len(log.messages), should_stop)
         last_render.clear()
         mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
@@ -118,6 +129,24 @@ def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
     return cache
 
 
+@contextmanager
+def interrupt_stops(flag: threading.Event):
+    """While it is in effect, SIGINT (Ctrl+C in the terminal of a script that renders through the bpy module)
+    sets ``flag``, which stops the render as Esc does (the partial image kept), instead of raising
+    KeyboardInterrupt in the middle of a pass. Only where Python's own handler is in place and this is the main
+    thread: Blender's executable has a handler of its own (in background mode it sets the break flag that
+    ``engine.test_break`` reads), which is left alone."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: flag.set())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def stats_line(progress, samples: int, device_name: str, warnings: int = 0) -> str:
     """What the render window's header says while sampling, in Cycles' words: the sample, the time remaining
     (from the progress so far), the device, and how many warnings the Info editor holds."""
@@ -135,7 +164,18 @@ def clock(seconds: float) -> str:
     return f"{hours}:{minutes:02d}:{s:05.2f}" if hours else f"{minutes:02d}:{s:05.2f}"
 
 
-def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int, warnings: int = 0):
+def cancelled_before_sampling(engine, should_stop, log: ErrorLog) -> bool:
+    """Whether the user stopped the render (Esc, Ctrl+C) while it was being set up: then said, and nothing more
+    is done (the kernels loaded so far stay compiled for the next render)."""
+    if not should_stop():
+        return False
+    log.report_to(engine)
+    engine.report({"INFO"}, "Warp Trace: cancelled before the first sample")
+    return True
+
+
+def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int, warnings: int,
+                   should_stop):
     # begin_result's rectangle is relative to the render region (Blender's border), which the film covers.
     width, height = renderer.region[2], renderer.region[3]
     result = engine.begin_result(0, 0, width, height)
@@ -153,7 +193,7 @@ def _render_passes(engine, renderer, settings, device_name, first_sample: int, s
 
     try:
         outcome = render_progressive(
-            renderer, samples, settings.time_limit, on_update=on_update, should_stop=engine.test_break,
+            renderer, samples, settings.time_limit, on_update=on_update, should_stop=should_stop,
             update_interval=UPDATE_INTERVAL,
             noise_threshold=settings.noise_threshold if settings.use_adaptive_sampling else 0.0,
             adaptive_min_samples=settings.adaptive_min_samples)
