@@ -1,5 +1,6 @@
-"""Persistent Data (Render Properties > Performance > Final Render): Blender keeps the engine between renders, and warptrace keeps
-the BVHs with it while the geometry stays the same; the images are those of renders without it."""
+"""Persistent Data (Render Properties > Performance > Final Render): Blender keeps the engine between renders,
+and warptrace keeps the BVHs with it while the geometry stays the same; the images are those of renders
+without it."""
 
 from __future__ import annotations
 
