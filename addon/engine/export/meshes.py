@@ -127,13 +127,22 @@ def evaluated_mesh(ob):
         ob.to_mesh_clear()
 
 
-def read_local_mesh(ob) -> LocalMesh | None:
-    """Vertices, triangles, material slots and shading normals of an evaluated object, by ``foreach_get``."""
+def read_local_mesh(ob, layers=None, log: ErrorLog | None = None) -> LocalMesh | None:
+    """Vertices, triangles, material slots and shading normals of an evaluated object, by ``foreach_get``;
+    with ``layers`` (called only where the object has triangles: the UV map and colour attribute names its
+    materials read), those too, from the same evaluated mesh."""
     with evaluated_mesh(ob) as me:
         arrays = compat.mesh_arrays(me) if me is not None else None
-    if arrays is None:
-        return None
-    vertices, triangles, slots, normals = arrays
+        if arrays is None:
+            return None
+        local = local_mesh(*arrays)
+        if layers is not None:
+            add_corner_layers(ob, me, local, *layers(), log)
+    return local
+
+
+def local_mesh(vertices, triangles, slots, normals) -> LocalMesh:
+    """compat.mesh_arrays' arrays as a LocalMesh, corner normals split into per-vertex ones."""
     if normals is None:
         return LocalMesh(vertices, triangles, slots)
     if normals[0] == "vertex":
@@ -259,7 +268,8 @@ def add_use(export: MeshExport, cache: dict, uses: dict, ob, matrix: np.ndarray,
     key = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
     if key not in cache:
         try:
-            cache[key] = read_local_mesh(ob)
+            cache[key] = read_local_mesh(
+                ob, lambda: needed_layers(export.materials, slot_materials(ob, export, log)), log)
         except RuntimeError as e:  # to_mesh refuses some objects; one bad object never aborts a render
             log.warn(f"object '{ob.name}' could not be converted to a mesh ({e}); skipped")
             cache[key] = None
@@ -270,15 +280,21 @@ def add_use(export: MeshExport, cache: dict, uses: dict, ob, matrix: np.ndarray,
 
 
 def read_corner_layers(ob, local: LocalMesh, uv_names: set, colour_names: set, log: ErrorLog) -> None:
-    """Add to ``local`` the UV maps and colour attributes its materials read that it does not hold yet (read
-    again from the evaluated object: only meshes with textured materials pay); a layer the mesh lacks is zero,
-    as Cycles reads a missing attribute, with a warning."""
+    """Add to a cached ``local`` the UV maps and colour attributes that another object's materials read and it
+    does not hold yet (the mesh read again: only a mesh shared by objects whose materials read other layers)."""
+    if uv_names - local.uvs.keys() or colour_names - local.colours.keys():
+        with evaluated_mesh(ob) as me:
+            me.calc_loop_triangles()
+            add_corner_layers(ob, me, local, uv_names, colour_names, log)
+
+
+def add_corner_layers(ob, me, local: LocalMesh, uv_names: set, colour_names: set, log: ErrorLog) -> None:
+    """Add to ``local`` the layers of evaluated mesh ``me`` (its loop triangles made) that it lacks; a layer
+    the mesh does not have is zero, as Cycles reads a missing attribute, with a warning."""
     uv_names, colour_names = uv_names - local.uvs.keys(), colour_names - local.colours.keys()
     if not uv_names and not colour_names:
         return
-    with evaluated_mesh(ob) as me:
-        me.calc_loop_triangles()
-        uvs, colours, missing = compat.corner_layers(me, sorted(uv_names), sorted(colour_names))
+    uvs, colours, missing = compat.corner_layers(me, sorted(uv_names), sorted(colour_names))
     n = len(local.triangles)
     if any(len(v) != n for v in (*uvs.values(), *colours.values())):
         log.warn(f"object '{ob.name}': its UV maps or colour attributes do not match its triangles; not read")

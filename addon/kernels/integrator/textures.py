@@ -17,11 +17,11 @@ import warp as wp
 from ..geometry.device_geometry import POINT_HIT, InstanceSet, SurfaceHit
 from ..runtime import device_array
 from ..sampling.image_lookup import Image, image_lookup
-from ..scene import Scene
+from ..scene import FACTOR_SOURCES, TEXTURE_CHANNELS, Scene
 
-IMAGE = wp.constant(0)
-ALPHA = wp.constant(1)
-LUMINANCE = wp.constant(2)
+IMAGE = wp.constant(FACTOR_SOURCES["IMAGE"])
+ALPHA = wp.constant(TEXTURE_CHANNELS["ALPHA"])
+LUMINANCE = wp.constant(TEXTURE_CHANNELS["LUMINANCE"])
 
 
 @wp.struct

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import warp as wp
 
-REPEAT = wp.constant(0)
-EXTEND = wp.constant(1)
-CLIP = wp.constant(2)
-MIRROR = wp.constant(3)
+from ..scene import IMAGE_EXTENSION
+
+REPEAT = wp.constant(IMAGE_EXTENSION["REPEAT"])
+EXTEND = wp.constant(IMAGE_EXTENSION["EXTEND"])
+CLIP = wp.constant(IMAGE_EXTENSION["CLIP"])
+MIRROR = wp.constant(IMAGE_EXTENSION["MIRROR"])
 
 
 @wp.struct
