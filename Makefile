@@ -3,9 +3,11 @@
 #   make test        the test suite in .venv; the command-line test uses Debian's blender where installed
 #   make test-slow   the long cases (marked slow: 8K renders)
 #   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
+#   make test-gui    Blender's window under Xvfb only (tests/test_gui.py: panels, Rendered viewport, previews)
 #   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes; fidelity-refs: those only)
 #   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
 #   make bench       speed against error: warptrace, Cycles and Mitsuba 3 (benchmarks/results/)
+#   make extension   dist/: Blender 4.2+ extension zips (Linux, Windows, macOS; warp-lang bundled), legacy-zip
 
 SHELL := /bin/bash
 PY313 ?= $(firstword $(wildcard $(shell pyenv root 2>/dev/null)/versions/3.13*/bin/python3) $(shell command -v python3.13))
@@ -46,6 +48,11 @@ test-slow: .venv/ready $(BLENDER_PY)
 test-bpy50: .venv-bpy50/ready $(BLENDER_PY)
 	.venv-bpy50/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
 
+# Also part of `make test`, which .ci/run runs (with WARPTRACE_REQUIRE_CLI=1: a missing blender or xvfb fails).
+.PHONY: test-gui
+test-gui: .venv/ready $(BLENDER_PY)
+	.venv/bin/python -m pytest tests/test_gui.py $(PYTEST_ARGS)
+
 FIDELITY := $(filter-out library_nodes,$(basename $(notdir $(wildcard blend_scenes/fidelity/*.blend))))
 
 refs: .venv/ready
@@ -77,6 +84,15 @@ fidelity-scenes: .venv/ready
 bench: .venv/bench-ready
 	.venv/bin/python blend_scenes/bench/build_bench_scenes.py
 	.venv/bin/python benchmarks/bench.py $(BENCH_ARGS)
+
+# Install zips in dist/ (tools/build_extension.py): an extension per platform with warp-lang's wheel (downloaded
+# once into dist/wheels/), and the legacy add-on zip for Blender 3.4 to 4.1 (module warptrace).
+.PHONY: extension legacy-zip
+extension:
+	$(PY311) tools/build_extension.py
+
+legacy-zip:
+	$(PY311) tools/build_extension.py --legacy-only
 
 clean:
 	rm -rf out .pytest_cache

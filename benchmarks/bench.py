@@ -1,7 +1,8 @@
 """Speed against error: warptrace, Cycles and Mitsuba 3 on the same scenes, in one run, side by side.
 
     make bench                     (builds the scenes, installs Mitsuba and matplotlib, runs this)
-    .venv/bin/python benchmarks/bench.py [--scenes cornell sun_room] [--budgets 0.5 1 2 4] [--ref-spp 16384]
+    .venv/bin/python benchmarks/bench.py [--scenes cornell sun_room] [--budgets 0.5 1 2 4] [--ref-spp 16384] \
+        [--out DIR]
 
 For each scene of blend_scenes/bench/ (at its 96 x 96 resolution, with a 1-pixel box filter, the one pixel
 filter all three renderers share; the stats record it):
@@ -10,16 +11,17 @@ filter all three renderers share; the stats record it):
 - for each time budget, each renderer's image: warptrace and Cycles through bpy's render call with their
   time limits (CPU, Cycles' settings matched as in tools/render_cycles_reference.py, and both with their
   default adaptive sampling, noise threshold 0.01), Mitsuba 3
-  (``llvm_ad_rgb``, the same triangles and camera through benchmarks/mitsuba_scene.py) at the sample count
-  that fits the budget; the seconds are the wall clock of the whole render call (for Mitsuba, ``mi.load_dict``,
-  which builds its BVH, and ``mi.render``); at each budget the three renderers run back to back;
+  (``llvm_ad_rgb``, the same triangles and camera through benchmarks/mitsuba_scene.py, instances through its
+  shapegroup and instance plugins) at the sample count that fits the budget; the seconds are the wall clock
+  of the whole render call (for Mitsuba, ``mi.load_dict``, which builds its BVH, and ``mi.render``); at each
+  budget the three renderers run back to back;
 - relMSE = mean((x - r)² / (r² + 0.01)) over pixels and channels, less the reference's own share (its variance
   over the same weights: metrics.rel_mse), and efficiency = 1 / (relMSE x seconds). The raw figure is kept as
   rel_mse_raw; at 2048 reference samples the reference's noise was a fifth to a third of the 4 s errors.
 Also: export and BVH seconds, first-pixel time in a fresh process with a cold and a warm kernel cache
 (benchmarks/first_pixel.py), samples and rays per second.
-Writes benchmarks/results/bench.json, bench.png (log-log error against time per scene) and bench.md (the
-summary table the README shows), with a progress line as it goes.
+Writes (to ``--out``, default benchmarks/results) bench.json, bench.png (log-log error against time per scene)
+and bench.md (the summary table the README shows), with a progress line as it goes.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from addon.engine import compat  # noqa: E402
 from addon.engine.errors import ErrorLog  # noqa: E402
 from addon.engine.export import export_scene  # noqa: E402
 from addon.engine.final_render import last_render  # noqa: E402
+from addon.engine.properties import effective_bounces, kernel_bounces  # noqa: E402
 from addon.kernels import Renderer  # noqa: E402
 from addon.kernels.integrator.features import features_of  # noqa: E402
 from addon.kernels.integrator.path import load_kernels  # noqa: E402
@@ -61,7 +64,6 @@ from support.metrics import (  # noqa: E402
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results")
 SCENES = ["cornell", "sun_room", "million", "instanced", "many_lights"]
-MITSUBA_MAX_INSTANCES = 500
 
 
 def progress(text: str) -> None:
@@ -91,7 +93,7 @@ NOISE_THRESHOLD = 0.01
 def cycles_render(name: str, budget: float | None, samples: int, tmp: str, seed: int = 0, adaptive: bool = False):
     scene = open_scene(name)
     ours = scene.warptrace
-    configure_cycles(scene, samples, ours.max_bounces, seed, ours.pixel_filter_type, ours.filter_width)
+    configure_cycles(scene, samples, effective_bounces(ours), seed, ours.pixel_filter_type, ours.filter_width)
     scene.cycles.time_limit = budget or 0.0
     if adaptive:
         scene.cycles.use_adaptive_sampling = True
@@ -149,7 +151,7 @@ def scene_stats(name: str) -> dict:
     # Kernels first (compiled or loaded from the cache): their time is the first-pixel measurement's.
     load_kernels("cpu", features_of(sanitize_scene(exported)[0]))
     t = time.perf_counter()
-    r = Renderer(exported, device="cpu", max_bounces=scene.warptrace.max_bounces)
+    r = Renderer(exported, device="cpu", max_bounces=kernel_bounces(scene.warptrace))
     setup_s = time.perf_counter() - t
     t = time.perf_counter()
     r.add_samples(1)
@@ -190,17 +192,17 @@ class MitsubaLadder:
 
     def __init__(self, name: str):
         from addon.kernels.scene import Scene
+        from benchmarks.mitsuba_scene import call_mode
 
-        bounces = open_scene(name).warptrace.max_bounces
+        bounces = kernel_bounces(open_scene(name).warptrace)  # Mitsuba's max_depth counts as the kernel does
         exported = export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog())
         with tempfile.TemporaryDirectory() as tmp:
             exported.save_npz(os.path.join(tmp, "s.npz"))
             exported = Scene.load_npz(os.path.join(tmp, "s.npz"))
-        if len(exported.instances) > MITSUBA_MAX_INSTANCES:
-            # Measured here: llvm_ad_rgb spent over 10 minutes on the 2,500-instance scene without finishing.
-            raise NotImplementedError(f"{len(exported.instances)} instances: Mitsuba's llvm_ad_rgb did not finish "
-                                      "loading and rendering them in 10 minutes on this machine")
         self.scene, self.bounces, self.renders = exported, bounces, 0
+        # Instances through Mitsuba's shapegroup and instance, with Dr.Jit's evaluated calls from
+        # mitsuba_scene.EVALUATED_CALLS_MIN_INSTANCES on (symbolic ones trace in time quadratic in them).
+        self.calls = call_mode(exported)
         # One small render to warm up Mitsuba's JIT and measure seconds per sample.
         _, t1, _ = self._render(4, warmup=True)
         self.per_spp = max(t1 / 4, 1e-4)
@@ -217,7 +219,7 @@ class MitsubaLadder:
         self.per_spp = 0.5 * (self.per_spp + seconds / spp)
         # Loading (the BVH build) counts, as it does in the other two renderers' render calls.
         return {"budget": budget, "spp": spp, "seconds": seconds + load_seconds, "load_seconds": load_seconds,
-                "image": image[::-1]}  # top row first
+                "calls": self.calls, "image": image[::-1]}  # top row first
 
 
 def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: bool) -> dict:
@@ -265,7 +267,7 @@ def run(scenes: list[str], budgets: list[float], ref_spp: int, with_mitsuba: boo
                     m = mitsuba.render(b)
                     entry["runs"].append({"renderer": "mitsuba", "variant": "plain", "budget": b,
                                           "seconds": m["seconds"], "load_seconds": m["load_seconds"], "spp": m["spp"],
-                                          **errors(m["image"])})
+                                          "jit_calls": m["calls"], **errors(m["image"])})
                     progress(f"{name}: budget {b} s: mitsuba {m['spp']} spp relMSE {entry['runs'][-1]['rel_mse']:.3g} "
                              f"in {m['seconds']:.2f} s")
             for run_ in entry["runs"]:
@@ -362,21 +364,24 @@ def main(argv=None) -> None:
     ap.add_argument("--no-mitsuba", action="store_true")
     ap.add_argument("--scaling-max", type=int, default=10_000_000,
                     help="largest triangle count of the growth measurement (0: skip it)")
+    ap.add_argument("--out", default=RESULTS, help="folder of bench.json, bench.md and bench.png (references stay "
+                    "cached in benchmarks/results): another one keeps a run of some scenes from replacing the "
+                    "whole bench's results")
     args = ap.parse_args(argv)
-    os.makedirs(RESULTS, exist_ok=True)
+    os.makedirs(args.out, exist_ok=True)
     results = run(args.scenes, args.budgets, args.ref_spp, not args.no_mitsuba)
     if args.scaling_max:
         from benchmarks.scaling import run as scaling_run
 
         progress("growth with triangle count (benchmarks/scaling.py)")
         results["scaling_cpu"] = scaling_run("cpu", args.scaling_max, export=True)
-    with open(os.path.join(RESULTS, "bench.json"), "w") as f:
+    with open(os.path.join(args.out, "bench.json"), "w") as f:
         json.dump(results, f, indent=1)
     table = summary(results)
-    with open(os.path.join(RESULTS, "bench.md"), "w") as f:
+    with open(os.path.join(args.out, "bench.md"), "w") as f:
         f.write(table + "\n")
     try:
-        plot(results, os.path.join(RESULTS, "bench.png"))
+        plot(results, os.path.join(args.out, "bench.png"))
     except ImportError:
         progress("matplotlib is not installed: no plot")
     print(table)

@@ -10,6 +10,8 @@ neither's filter approximation biases the comparison). The reference is warptrac
 (r² + 0.01)); seconds are the render call after a warm-up render (kernels compiled, scene uploaded), so they
 are the steady state of each renderer; setup and first-render seconds are reported beside them. Efficiency is
 1 / (relMSE x seconds). Without Mitsuba (not installed, or no OptiX) only warptrace's rows are written.
+Every bench scene converts, instanced.npz too (2,500 instances through Mitsuba's shapegroup and instance
+plugins, rendered with Dr.Jit's evaluated calls: mitsuba_scene.call_mode; the rows say which, ``jit_calls``).
 warptrace's rows vary by ``--patterns``, ``--launch`` and ``--light-choice`` (split or tree: the split_tree
 lever of support/levers.py, on the GPU), with the mesh BVH layout of ``--bvh`` (default: the device's
 options.BvhOptions).
@@ -73,7 +75,8 @@ def main(argv=None) -> None:
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--spp", type=int, nargs="+", default=[16, 64, 256])
     ap.add_argument("--ref-spp", type=int, default=16384)
-    ap.add_argument("--bounces", type=int, default=8)
+    ap.add_argument("--bounces", type=int, default=8,
+                    help="the renderer's max_bounces: diffuse reflections, Cycles' Max Bounces + 1")
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--json")
     ap.add_argument("--launch", nargs="*", default=[str(DEFAULT_CUDA_LAUNCH)],
@@ -92,7 +95,7 @@ def main(argv=None) -> None:
     try:
         import mitsuba as mi
 
-        from benchmarks.mitsuba_scene import render_mitsuba
+        from benchmarks.mitsuba_scene import call_mode, render_mitsuba
 
         mi.set_variant("cuda_ad_rgb")
         have_mitsuba = True
@@ -127,8 +130,9 @@ def main(argv=None) -> None:
                     img, secs, _ = render_mitsuba(scene, spp, args.bounces, "cuda_ad_rgb", seed=spp, warmup=True)
                     total = time.perf_counter() - t0
                     e = rel_mse(img, ref)
-                    rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "spp": spp, "seconds": secs,
-                                 "load_warmup_render_s": total, "rel_mse": e, "efficiency": 1 / (e * secs),
+                    rows.append({"scene": name, "renderer": "mitsuba cuda_ad_rgb", "jit_calls": call_mode(scene),
+                                 "spp": spp, "seconds": secs, "load_warmup_render_s": total, "rel_mse": e,
+                                 "efficiency": 1 / (e * secs),
                                  "msamples_per_s": scene.width * scene.height * spp / secs / 1e6})
                     print(f"[gpu_vs_mitsuba] {rows[-1]}", flush=True)
                     dump(rows, args.json)

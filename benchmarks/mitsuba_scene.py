@@ -16,9 +16,9 @@ What maps to what (warptrace's conventions are in addon/kernels/scene/numpy_scen
 - Film: ``hdrfilm`` with a ``box`` filter (Mitsuba's is one pixel wide, as warptrace's box of width 1; other
   widths warn and become 1 px). Mitsuba has no Blackman-Harris filter: that one becomes a ``gaussian`` of the
   same standard deviation (a warning says so), which gives the same image mean but not the same per-pixel
-  blur; set ``scene.film.filter_type = 'BOX'`` (width 1) on both sides to compare pixels. Mitsuba splats samples through its
-  filter where warptrace importance-samples it: same expectation, different noise. A render region becomes
-  the film's crop window. Transparent film raises NotImplementedError.
+  blur; set ``scene.film.filter_type = 'BOX'`` (width 1) on both sides to compare pixels. Mitsuba splats
+  samples through its filter where warptrace importance-samples it: same expectation, different noise. A
+  render region becomes the film's crop window. Transparent film raises NotImplementedError.
 - Materials: one Mitsuba ``mesh`` per material, ``twosided`` ``diffuse`` (warptrace's Lambertian is
   two-sided), with the scene's vertex normals where it has them (a material's flat triangles, whose vertex
   normals are zero, become a flat mesh of their own).
@@ -31,17 +31,28 @@ What maps to what (warptrace's conventions are in addon/kernels/scene/numpy_scen
 - Light objects: point of radius 0 -> ``point`` (intensity = the radiance field); sphere (radius > 0, no soft
   falloff) -> ``sphere`` with an ``area`` emitter of the same radiance; sun of angle 0 -> ``directional``
   (irradiance); area rectangle -> ``rectangle`` and area ellipse -> ``disk``, both scaled by axis_u/axis_v,
-  emitting one-sided along ``direction``. In warptrace lights never block rays and reflect nothing; Mitsuba's
-  light shapes are opaque, black surfaces (they stop the rays that hit them, from either side), which shows
-  in indirect light near them. Soft-falloff points (Cycles 4.1+: a disk facing the shading point) become one
-  Python emitter that samples warptrace's disk (``soft_falloff='disk'``, JIT variants only): exact,
-  non-blocking and camera-invisible; ``soft_falloff='point'`` approximates them by point lights of intensity
-  radiance x πr² (within (3/4)(r/d)² at distance d, wrong where a light grazes a surface). Spots, suns with an
-  angle, lights hidden from diffuse rays, and lights whose camera visibility Mitsuba would get wrong while
-  they may be in view (hidden spheres and area lights, visible soft-falloff disks) raise NotImplementedError.
+  emitting one-sided along ``direction``. In warptrace lights never block rays and reflect nothing: the light
+  shapes' surface here is Mitsuba's ``null`` BSDF, which lets the paths that hit them (the camera's too, seeing
+  a light from behind) go on unchanged. Two differences remain: each crossing counts as a path segment of
+  ``max_depth``, and Mitsuba's shadow rays stop at light shapes, which loses the light of delta emitters
+  (points, suns) behind them; for other emitters the path that crosses the shape carries that light in full (a
+  null crossing is a delta event, so the next emitter hit has MIS weight 1). Soft-falloff points (Cycles 4.1+: a
+  disk facing the shading point) become one Python emitter that samples warptrace's disk
+  (``soft_falloff='disk'``, JIT variants only): exact, non-blocking and camera-invisible;
+  ``soft_falloff='point'`` approximates them by point lights of intensity radiance x πr² (within (3/4)(r/d)² at
+  distance d, wrong where a light grazes a surface). Spots, suns with an angle, lights hidden from diffuse rays,
+  and lights whose camera visibility Mitsuba would get wrong while they may be in view (hidden spheres and area
+  lights, visible soft-falloff disks) raise NotImplementedError.
 - World: a ``constant`` emitter of ``world_radiance`` (omitted when black).
-- Instances: one ``shapegroup`` per (mesh, material table) and an ``instance`` per transform. Emissive
-  instanced materials raise NotImplementedError (Mitsuba cannot instance emitters).
+- Instances: one ``shapegroup`` per (mesh, material table), holding one mesh per material (and per flat or
+  smooth part), and an ``instance`` per transform: the unique triangles are stored once, never flattened.
+  Emissive instanced materials raise NotImplementedError (Mitsuba cannot instance emitters). Dr.Jit's
+  symbolic calls (its default) trace every instance's surface interaction, and inside each one a call over
+  every shape of the scene, instances included (ShapeGroup::compute_surface_interaction dispatches on a
+  shape pointer gathered from the group): tracing grows as the number of instances squared, at every render
+  call, since the traced program is not kept between calls. ``calls='evaluated'`` turns symbolic calls and
+  loops off, so that each call runs only the instances its rays hit, one kernel each (cost linear in them);
+  ``calls='auto'`` (the default) does so from EVALUATED_CALLS_MIN_INSTANCES instances on.
 - Bounces: warptrace's max_bounces N counts reflections; Mitsuba's ``path`` ``max_depth`` counts path
   segments from the camera, so it is N + 1 (Cycles' bounces + 2). ``rr_depth`` 5, emitters visible.
 - Sampler ``independent`` with ``sample_count`` = spp (Mitsuba splits large renders into passes itself).
@@ -52,6 +63,8 @@ The scene goes through warptrace's own ``sanitize_scene`` first, so both rendere
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import math
 import os
 import sys
@@ -219,9 +232,9 @@ def _rgb(value) -> dict:
     return {"type": "rgb", "value": [float(c) for c in np.asarray(value, np.float64).reshape(3)]}
 
 
-def _black() -> dict:
-    """The surface of a light shape: warptrace's lights reflect nothing."""
-    return {"type": "diffuse", "reflectance": _rgb((0.0, 0.0, 0.0))}
+def _pass_through() -> dict:
+    """The surface of a light shape: warptrace's lights neither reflect nor block (module docstring)."""
+    return {"type": "null"}
 
 
 def _transform(m: np.ndarray):
@@ -462,7 +475,7 @@ def _lights(scene: Scene, soft_falloff: str) -> dict:
                     disks.append((pos, r, radiance))
             else:
                 hidden_check("a sphere", r)
-                out[key] = {"type": "sphere", "center": pos.tolist(), "radius": r, "bsdf": _black(),
+                out[key] = {"type": "sphere", "center": pos.tolist(), "radius": r, "bsdf": _pass_through(),
                             "emitter": {"type": "area", "radiance": _rgb(radiance)}}
         elif kind == LIGHT_KINDS["SUN"]:
             if L.one_minus_cos_half[i] > 0:
@@ -479,7 +492,7 @@ def _lights(scene: Scene, soft_falloff: str) -> dict:
             m = np.eye(4)
             m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = u, v, n / np.linalg.norm(n), pos
             shape = "rectangle" if kind == LIGHT_KINDS["AREA_RECT"] else "disk"
-            out[key] = {"type": shape, "to_world": _transform(m), "bsdf": _black(),
+            out[key] = {"type": shape, "to_world": _transform(m), "bsdf": _pass_through(),
                         "emitter": {"type": "area", "radiance": _rgb(radiance)}}
         elif kind == LIGHT_KINDS["SPOT"]:
             raise NotImplementedError(f"spot light {name!r}: Mitsuba's spot falloff is not Cycles' smoothstep")
@@ -529,31 +542,85 @@ def _evaluated(image):
     return image
 
 
+EVALUATED_CALLS_MIN_INSTANCES = 50
+"""From this many instances on, ``calls='auto'`` renders with Dr.Jit's evaluated calls and loops: symbolic
+tracing grows as the instances squared, evaluated calls as the instances (module docstring); the two cost
+about the same at this count on the bench's instanced scene (llvm_ad_rgb)."""
+
+
+def call_mode(scene: Scene, calls: str = "auto") -> str:
+    """'symbolic' or 'evaluated': how Dr.Jit runs Mitsuba's virtual calls and loops for ``scene`` (see
+    EVALUATED_CALLS_MIN_INSTANCES for 'auto')."""
+    if calls not in ("auto", "symbolic", "evaluated"):
+        raise ValueError(f"calls must be 'auto', 'symbolic' or 'evaluated', not {calls!r}")
+    if calls == "auto":
+        return "evaluated" if len(scene.instances) >= EVALUATED_CALLS_MIN_INSTANCES else "symbolic"
+    return calls
+
+
+@contextlib.contextmanager
+def _jit_calls(mode: str):
+    """Dr.Jit's symbolic calls and loops off within the block for 'evaluated' (a call inside a symbolic loop
+    would be recorded symbolically anyway), left as they are for 'symbolic'."""
+    with contextlib.ExitStack() as stack:
+        if mode == "evaluated":
+            for flag in (dr.JitFlag.SymbolicCalls, dr.JitFlag.SymbolicLoops):
+                stack.enter_context(dr.scoped_set_flag(flag, False))
+        yield
+
+
 def render_mitsuba(scene: Scene, spp: int, max_bounces: int, variant: str = "llvm_ad_rgb", seed: int = 0, *,
-                   warmup: bool = False, **options) -> tuple[np.ndarray, float, float]:
+                   warmup: bool = False, calls: str = "auto", **options) -> tuple[np.ndarray, float, float]:
     """Render ``scene`` with Mitsuba: the (H, W, 3) float64 image, row 0 at the bottom as warptrace's film, the
     seconds of the render call (``mi.render`` until its image is evaluated) and those of ``mi.load_dict``, which
     builds the BVH (as warptrace's and Cycles' render calls do); the conversion to a dict is not timed. The
     first render of a scene in a process includes Dr.Jit's kernel compilation (cached on disk across runs);
-    ``warmup`` renders once untimed (other seed) first, so that the time is the steady state. ``options`` go
-    to :func:`to_mitsuba_dict` (emission_side, soft_falloff)."""
+    ``warmup`` renders once untimed (other seed) first, so that the time is the steady state. ``calls``:
+    Dr.Jit's call mode, 'auto', 'symbolic' or 'evaluated' (:func:`call_mode`). ``options`` go to
+    :func:`to_mitsuba_dict` (emission_side, soft_falloff)."""
+    mode = call_mode(scene, calls)
     description = to_mitsuba_dict(scene, spp, max_bounces, variant, seed=seed, **options)
+    return render_description(description, spp, seed, warmup=warmup, mode=mode)
+
+
+def render_description(description: dict, spp: int, seed: int = 0, *, warmup: bool = False,
+                       mode: str = "symbolic") -> tuple[np.ndarray, float, float]:
+    """:func:`render_mitsuba` of a dictionary from :func:`to_mitsuba_dict`, in Dr.Jit's call ``mode``
+    ('symbolic' or 'evaluated')."""
     t0 = time.perf_counter()
     mi_scene = mi.load_dict(description)
     load_seconds = time.perf_counter() - t0
-    if warmup:
-        _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed) + 1))
-    t0 = time.perf_counter()
-    image = _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed)))
-    seconds = time.perf_counter() - t0
+    with _jit_calls(mode):
+        if warmup:
+            _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed) + 1))
+        t0 = time.perf_counter()
+        image = _evaluated(mi.render(mi_scene, spp=int(spp), seed=int(seed)))
+        seconds = time.perf_counter() - t0
     return np.array(image, dtype=np.float64)[::-1, :, :3].copy(), seconds, load_seconds
+
+
+def instancing(description: dict) -> dict:
+    """How a dictionary from :func:`to_mitsuba_dict` draws instances: the number of ``instance`` and
+    ``shapegroup`` plugins, the triangles stored in the groups (each unique mesh once per material table, not
+    once per instance) and the number of meshes (one per material and flat or smooth part) in each group."""
+    groups = [v for v in description.values() if isinstance(v, dict) and v.get("type") == "shapegroup"]
+    meshes = [[m for m in g.values() if isinstance(m, mi.Mesh)] for g in groups]
+    return {"instances": sum(1 for v in description.values() if isinstance(v, dict) and v.get("type") == "instance"),
+            "shapegroups": len(groups), "shapegroup_triangles": sum(m.face_count() for ms in meshes for m in ms),
+            "meshes_per_shapegroup": [len(ms) for ms in meshes]}
+
+
+VARIANT_UNAVAILABLE = 3
+"""The command line's exit status when the Mitsuba variant asked for does not load here (no libLLVM for
+llvm_ad_rgb, no GPU for cuda_ad_rgb): nothing to compare, as opposed to a failure."""
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("npz")
     ap.add_argument("--spp", type=int, default=64)
-    ap.add_argument("--bounces", type=int, default=8, help="warptrace's max bounces (Mitsuba max_depth = N + 1)")
+    ap.add_argument("--bounces", type=int, default=8, help="the renderer's max_bounces N: diffuse reflections, "
+                    "Cycles' Max Bounces + 1 (Mitsuba max_depth = N + 1)")
     ap.add_argument("--size", type=int, help="image width (default: the scene's; height keeps the aspect)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--seed", type=int, default=0)
@@ -561,22 +628,40 @@ def main(argv=None) -> None:
     ap.add_argument("--soft-falloff", default="disk", choices=["disk", "point", "error"])
     ap.add_argument("--emission-side", default="auto", choices=["auto", "two-sided", "camera", "stored"])
     ap.add_argument("--warmup", action="store_true", help="render once untimed first (kernel compilation)")
+    ap.add_argument("--calls", default="auto", choices=["auto", "symbolic", "evaluated"],
+                    help="Dr.Jit's virtual calls and loops (auto: evaluated from EVALUATED_CALLS_MIN_INSTANCES "
+                         "instances on)")
     ap.add_argument("--out", help="save the image (row 0 at the bottom) to this .npy")
+    ap.add_argument("--json", help="write the seconds, the call mode and how instances were drawn (instancing()) "
+                    "to this file")
     args = ap.parse_args(argv)
+    try:
+        _use_variant(args.variant)
+    except Exception as e:  # noqa: BLE001 - Dr.Jit raises ImportError or RuntimeError for a missing backend
+        print(f"Mitsuba's {args.variant} variant does not load here: {type(e).__name__}: {e}", file=sys.stderr)
+        sys.exit(VARIANT_UNAVAILABLE)
     scene = Scene.load_npz(args.npz)
     if args.size:
         scene.width, scene.height = args.size, max(1, round(args.size * scene.height / scene.width))
     if args.box:
         scene.film.filter_type, scene.film.filter_width = "BOX", 1.0
-    image, seconds, _ = render_mitsuba(scene, args.spp, args.bounces, args.variant, args.seed, warmup=args.warmup,
-                                    soft_falloff=args.soft_falloff, emission_side=args.emission_side)
+    mode = call_mode(scene, args.calls)
+    description = to_mitsuba_dict(scene, args.spp, args.bounces, args.variant, seed=args.seed,
+                                  soft_falloff=args.soft_falloff, emission_side=args.emission_side)
+    drawn = instancing(description)
+    image, seconds, load_seconds = render_description(description, args.spp, args.seed, warmup=args.warmup,
+                                                      mode=mode)
     h, w = image.shape[:2]
-    print(f"{os.path.basename(args.npz)} with Mitsuba {mi.__version__} {args.variant}: {w}x{h}, {args.spp} spp, "
-          f"{args.bounces} bounces (max_depth {args.bounces + 1}): render {seconds:.3f} s = "
-          f"{w * h * args.spp / seconds / 1e6:.2f} M samples/s; mean {np.round(image.mean(axis=(0, 1)), 5).tolist()}",
-          flush=True)
+    print(f"{os.path.basename(args.npz)} with Mitsuba {mi.__version__} {args.variant} ({mode} calls): {w}x{h}, "
+          f"{args.spp} spp, {args.bounces} bounces (max_depth {args.bounces + 1}): render {seconds:.3f} s = "
+          f"{w * h * args.spp / seconds / 1e6:.2f} M samples/s; mean {np.round(image.mean(axis=(0, 1)), 5).tolist()}; "
+          f"{drawn['instances']} instances of {drawn['shapegroups']} shape groups", flush=True)
     if args.out:
         np.save(args.out, image)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"variant": args.variant, "calls": mode, "spp": args.spp, "seconds": seconds,
+                       "load_seconds": load_seconds, **drawn}, f, indent=1)
 
 
 if __name__ == "__main__":

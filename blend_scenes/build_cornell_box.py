@@ -51,7 +51,8 @@ def build(path: str, width: int = 256, height: int = 256, samples: int = 128) ->
     builders.camera(location=(0.0, -2.9, 1.0), rotation_deg=(90.0, 0.0, 0.0), lens=50.0, sensor=36.0)
     # Stored as plain ID properties, so the add-on need not be installed in Blender 3.4 to build the file:
     # 5.x converts them on load. (5.x builders use builders.warptrace_settings, which says why.)
-    scene["warptrace"] = {"samples": samples, "max_bounces": 8}
+    # Cycles' Max Bounces 7 (Total and Diffuse), in the settings' current meaning (addon/engine/versioning.py).
+    scene["warptrace"] = {"samples": samples, "max_bounces": 7, "diffuse_bounces": 7, "settings_version": 1}
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(path), compress=True)
 
 

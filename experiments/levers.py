@@ -37,17 +37,18 @@ RESULTS = os.path.join(ROOT, "benchmarks", "results")
 
 
 def export(name: str):
-    """The bench scene ``name`` as a numpy Scene, and its max bounces."""
+    """The bench scene ``name`` as a numpy Scene, and its bounce count as the kernel counts it."""
     import bpy
 
     import addon
     from addon.engine.errors import ErrorLog
     from addon.engine.export import export_scene
+    from addon.engine.properties import kernel_bounces
 
     if not hasattr(bpy.types.Scene, "warptrace"):
         addon.register()
     bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "bench", f"{name}.blend"))
-    return export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog()), bpy.context.scene.warptrace.max_bounces
+    return export_scene(bpy.context.evaluated_depsgraph_get(), ErrorLog()), kernel_bounces(bpy.context.scene.warptrace)
 
 
 def measure(scene, bounces: int, ref: tuple[np.ndarray, np.ndarray], spp: int, pattern: str, budget: float | None,

@@ -25,6 +25,32 @@ def render_to_exr(bpy, path: str, engine: str = "WARPTRACE") -> np.ndarray:
     return np.stack([ch[c] for c in "RGBA"], axis=-1)
 
 
+PASS_CHANNELS = {"Depth": "Z", "Position": "XYZ", "Normal": "XYZ", "Emission": "RGB", "Denoising Albedo": "RGB",
+                 "Denoising Normal": "XYZ", "Denoising Depth": "Z", "Debug Sample Count": "X", "Noise": "RGB"}
+"""The channels of the passes besides the RGBA ones, in their order (Cycles' names)."""
+
+
+def render_passes(bpy, path: str, engine: str = "WARPTRACE") -> dict[str, np.ndarray]:
+    """F12 of the current scene with ``engine``, saved as a multilayer EXR at ``path``: pass name -> (H, W, C),
+    top row first, channels in PASS_CHANNELS' order (RGBA for the others)."""
+    scene = bpy.context.scene
+    if scene.render.engine != engine:
+        scene.render.engine = engine
+    compat.set_still_output(scene.render.image_settings, "OPEN_EXR_MULTILAYER", "32")
+    scene.render.use_file_extension = False
+    scene.render.filepath = path
+    assert bpy.ops.render.render(write_still=True) == {"FINISHED"}
+    grouped: dict[str, list] = {}
+    for name, pixels in read_exr(path).items():  # "<view layer>.<pass>.<channel>"
+        layer_pass, _, channel = name.rpartition(".")
+        grouped.setdefault(layer_pass.partition(".")[2] or layer_pass, []).append((channel, pixels))
+    out = {}
+    for name, channels in grouped.items():
+        order = PASS_CHANNELS.get(name, "RGBA")
+        out[name] = np.stack([p for _, p in sorted(channels, key=lambda cp: order.find(cp[0]))], axis=-1)
+    return out
+
+
 def open_blend(bpy, path: str, percentage: int = 100, samples: int | None = None, seed: int = 0):
     bpy.ops.wm.open_mainfile(filepath=path)
     scene = bpy.context.scene
@@ -55,16 +81,16 @@ def orthographic_stage(bpy, span: float, pixels: int):
 
 def render_cycles_and_warptrace(bpy, folder, cycles_samples: int, samples: int, filter_type: str = "BOX",
                                 filter_width: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """The current scene rendered by Cycles (support.cycles, 1 bounce) and by warptrace (adaptive sampling
+    """The current scene rendered by Cycles (support.cycles, direct light only) and by warptrace (adaptive sampling
     off), both with the same pixel filter: their (H, W, 3) images, top row first."""
     from support.cycles import configure_cycles
 
     scene = bpy.context.scene
-    configure_cycles(scene, samples=cycles_samples, bounces=1, seed=0, pixel_filter=filter_type,
+    configure_cycles(scene, samples=cycles_samples, bounces=0, seed=0, pixel_filter=filter_type,
                      filter_width=filter_width)
     cycles = render_to_exr(bpy, os.path.join(str(folder), "cycles.exr"), engine="CYCLES")[..., :3]
     scene.render.engine = "WARPTRACE"
     settings = scene.warptrace
-    settings.samples, settings.max_bounces, settings.noise_threshold = samples, 1, 0.0
+    settings.samples, settings.max_bounces, settings.noise_threshold = samples, 0, 0.0
     settings.pixel_filter_type, settings.filter_width = filter_type, filter_width
     return cycles, render_to_exr(bpy, os.path.join(str(folder), "warptrace.exr"))[..., :3]

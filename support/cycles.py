@@ -9,17 +9,19 @@ import addon_utils
 
 def configure_cycles(scene, samples: int, bounces: int, seed: int, pixel_filter: str = "BLACKMAN_HARRIS",
                      filter_width: float = 1.5) -> None:
-    """Cycles settings that give the same expected image as warptrace with ``bounces`` max bounces."""
+    """Cycles settings that give the same expected image as warptrace with ``bounces`` bounces, counted as
+    Cycles and warptrace's Max Bounces count them (0: direct light only; addon.engine.properties.effective_bounces
+    of a scene's settings). Every kind's limit is set to it, so that what warptrace draws as diffuse (stand-ins
+    for glossy or transmissive shaders) ends where Cycles' path does."""
     addon_utils.enable("cycles", default_set=True)
     scene.render.engine = "CYCLES"
-    cycles_bounces = max(bounces - 1, 0)
     settings = {
         "device": "CPU", "samples": samples, "seed": seed, "use_animated_seed": False,
         "use_adaptive_sampling": False, "use_denoising": False,
         "sample_clamp_direct": 0.0, "sample_clamp_indirect": 0.0,
         "pixel_filter_type": pixel_filter, "filter_width": filter_width,
-        "max_bounces": cycles_bounces, "diffuse_bounces": cycles_bounces, "glossy_bounces": cycles_bounces,
-        "transmission_bounces": cycles_bounces, "transparent_max_bounces": cycles_bounces, "volume_bounces": 0,
+        "max_bounces": bounces, "diffuse_bounces": bounces, "glossy_bounces": bounces,
+        "transmission_bounces": bounces, "transparent_max_bounces": bounces, "volume_bounces": 0,
         "caustics_reflective": True, "caustics_refractive": True, "blur_glossy": 0.0,
     }
     for name, value in settings.items():

@@ -76,3 +76,21 @@ def blender_binary(tmp_path) -> BlenderBinary:
     os.symlink(os.path.join(ROOT, "addon"), scripts / "addons" / "warptrace")
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(scripts), PYTHONPATH=pythonpath, PYTHONUNBUFFERED="1")
     return BlenderBinary(blender, pythonpath, env)
+
+
+def run_in_window(blender: "BlenderBinary", script: str, folder) -> str:
+    """Debian's Blender with its window (under Xvfb, 1280 x 800) running ``script`` (written to ``folder``), as
+    the GUI tests run it; the console's text. Skipped (failed in CI) without xvfb-run."""
+    import subprocess
+
+    xvfb = shutil.which("xvfb-run")
+    if not xvfb:
+        missing_cli_piece("no xvfb-run for Blender's window (apt-get install xvfb)")
+    path = os.path.join(str(folder), "draw.py")
+    with open(path, "w") as f:
+        f.write(script)
+    proc = subprocess.run([xvfb, "-a", "-s", "-screen 0 1280x800x24", blender.path, "--factory-startup",
+                           "--python-use-system-env", "--python", path], env=blender.env,
+                          capture_output=True, text=True, timeout=180)
+    return proc.stdout + proc.stderr
+

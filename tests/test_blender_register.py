@@ -37,11 +37,10 @@ def device_drawn(bpy) -> bool:
 
 
 def panels_listing_engine(bpy):
-    """Blender's panels (not ours) that list the engine in their COMPAT_ENGINES."""
-    from addon.engine.ui import PANELS
-
+    """Blender's panels (not ours: those of the add-on's own modules) that list the engine in their
+    COMPAT_ENGINES."""
     return [p.__name__ for p in bpy.types.Panel.__subclasses__()
-            if ENGINE in getattr(p, "COMPAT_ENGINES", ()) and p not in PANELS]
+            if ENGINE in getattr(p, "COMPAT_ENGINES", ()) and not p.__module__.startswith("addon.")]
 
 
 def test_register_unregister_register(bpy_addon, tmp_path):
@@ -51,9 +50,10 @@ def test_register_unregister_register(bpy_addon, tmp_path):
     assert engine_registered(bpy) and engine_selectable(bpy)
     assert "DATA_PT_lens" in panels_listing_engine(bpy), "Blender's camera panel is not shown for the engine"
     shown = panels_listing_engine(bpy)
-    for panel in ("EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface", "DATA_PT_light", "RENDER_PT_format",
-                  "RENDER_PT_output"):
+    for panel in ("EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface", "RENDER_PT_format", "RENDER_PT_output"):
         assert panel in shown, f"Blender's {panel} is not shown for the engine"
+    assert "DATA_PT_light" not in shown and "NODE_DATA_PT_light" not in shown, \
+        "Blender's type-only Light panel is shown beside warptrace's own (tests/test_blender_conventions.py)"
     assert bpy.types.RENDER_PT_warptrace_sampling.is_registered
     assert device_drawn(bpy), "the Device setting is not under the Render Engine selector"
 

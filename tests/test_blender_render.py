@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 
+from addon.engine.properties import effective_bounces
 from support.blender import open_blend, render_to_exr
 from support.exr import read_exr
 from support.stats import assert_agrees
@@ -34,7 +35,7 @@ def test_cornell_box_matches_cycles(bpy_addon, tmp_path, blend):
     ref = cycles_reference()
     # The reference is 64 px wide: render the 256 px scene at 25%.
     scene = open_blend(bpy, blend, percentage=25, samples=128, seed=7)
-    assert scene.warptrace.max_bounces == 8, "the reference was rendered for 8 bounces"
+    assert effective_bounces(scene.warptrace) == 7, "the reference was rendered with Cycles' Max Bounces 7"
     if blend == VIDEO_BLEND:
         assert scene.render.image_settings.file_format == "FFMPEG"
     image = render_to_exr(bpy, str(tmp_path / "cornell.exr"))
@@ -54,11 +55,12 @@ def test_furnace_through_blender(bpy_addon, tmp_path):
     builders.uv_sphere_object("Sphere", 2.0, mat, inward=True)
     builders.camera((0.0, 0.0, 0.0), (90.0, 0.0, 0.0))
     scene.warptrace.samples = 64
-    scene.warptrace.max_bounces = 64
+    scene.warptrace.max_bounces = scene.warptrace.diffuse_bounces = 63
     image = render_to_exr(bpy, str(tmp_path / "furnace.exr"))
-    # Le / (1 - ρ) = 2; the 1% of the foundation issue is far above the noise of 16² x 64 samples.
+    # Le / (1 - ρ) = 2 (64 reflections: 1 - 2^-65 of it); the 1% of the foundation issue is far above the noise
+    # of 16² x 64 samples.
     assert abs(image[..., :3].mean() / 2.0 - 1.0) < 0.01, image[..., :3].mean()
-    scene.warptrace.max_bounces = 2
+    scene.warptrace.max_bounces = 1  # Cycles' 1: direct light and one bounce, Le (1 + ρ + ρ²) = 1.75
     image = render_to_exr(bpy, str(tmp_path / "furnace2.exr"))
     assert abs(image[..., :3].mean() / 1.75 - 1.0) < 0.01, image[..., :3].mean()
 
@@ -193,7 +195,7 @@ def test_stats_line_says_remaining_time_memory_and_warnings(bpy_addon):
     assert film < held < film + 2**20, held
 
 
-INTERRUPTED = r"""
+SCRIPT_PRELUDE = r"""
 import os, sys, threading, time, signal
 sys.path.insert(0, ROOT)
 import bpy
@@ -203,6 +205,10 @@ bpy.ops.wm.open_mainfile(filepath=CORNELL)
 scene = bpy.context.scene
 scene.render.engine = "WARPTRACE"
 scene.render.resolution_percentage = 25
+"""
+"""A script's start: the add-on, the Cornell box at 25 %, rendered by warptrace (ROOT and CORNELL replaced)."""
+
+INTERRUPTED = SCRIPT_PRELUDE + r"""
 scene.warptrace.samples = 1 << 20
 scene.warptrace.use_adaptive_sampling = False
 scene.render.filepath = OUT
@@ -239,3 +245,117 @@ def test_ctrl_c_in_the_bpy_module_cancels_and_keeps_the_image(bpy_addon, tmp_pat
     run(-1, tmp_path / "warm.png")  # compiles the kernels if they are not cached yet
     log = run(2.0, tmp_path / "partial.png")
     assert "(cancelled)" in log and (tmp_path / "partial.png").exists(), log
+
+
+CANCEL_WHILE_COMPILING = SCRIPT_PRELUDE + r"""
+scene.warptrace.samples = 2
+signalled = []
+def interrupt():
+    signalled.append(time.perf_counter())
+    os.kill(os.getpid(), signal.SIGINT)
+handler = lambda *args: threading.Timer(1.0, interrupt).start()
+bpy.app.handlers.render_pre.append(handler)
+bpy.ops.render.render()
+print(f"CANCEL TOOK {time.perf_counter() - signalled[0]:.3f}")
+bpy.app.handlers.render_pre.remove(handler)
+bpy.ops.render.render()  # the kernels the first render left compiling
+print("SECOND RENDER RETURNED")
+"""
+
+
+def test_esc_while_the_kernels_compile_acts_at_once(bpy_addon, tmp_path):
+    """A stop 1 s into a first render with an empty kernel cache (Warp compiles for about 9 s on this VM) ends
+    the render within half a second, and the next render in the same session renders."""
+    import re
+    import subprocess
+    import sys
+
+    from tests.conftest import CORNELL_BLEND, ROOT
+
+    script = CANCEL_WHILE_COMPILING.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
+    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "cold_kernel_cache"))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "SECOND RENDER RETURNED" in proc.stdout, log
+    assert "cancelled before the first sample" in log, log
+    took = float(re.search(r"CANCEL TOOK ([0-9.]+)", proc.stdout).group(1))
+    assert took <= 0.5, log
+    assert re.search(r"Warp Trace: 2 samples", log), log
+
+
+COMPILED_AHEAD = SCRIPT_PRELUDE + r"""
+from addon.engine import final_render, warmup
+scene.warptrace.samples = 2
+if AHEAD:
+    warmup.compile_ahead(bpy.context.evaluated_depsgraph_get()).join()
+start = time.perf_counter()
+bpy.ops.render.render()
+print(f"RENDER TOOK {time.perf_counter() - start:.3f}")
+"""
+
+
+def test_kernels_compiled_ahead_make_the_first_render_quick(bpy_addon, tmp_path):
+    """warmup.compile_ahead (what loading a file in Blender's window starts) leaves the kernels compiled: with an
+    empty kernel cache, a first render takes the compile's seconds without it, and well under one second after
+    it (export, BVH and 2 samples of a 64 px Cornell box)."""
+    import re
+    import subprocess
+    import sys
+
+    from tests.conftest import CORNELL_BLEND, ROOT
+
+    took = {}
+    for ahead in (False, True):
+        script = (COMPILED_AHEAD.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
+                  .replace("AHEAD", repr(ahead)))
+        env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / f"cache_{ahead}"))
+        proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+        log = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "Traceback" not in log, log
+        took[ahead] = float(re.search(r"RENDER TOOK ([0-9.]+)", proc.stdout).group(1))
+    # Cold, the render compiles (about 7 s on the 2-core VM); compiled ahead, it does not (about 0.1 s).
+    print("first render, cold and compiled ahead:", took)
+    assert took[True] < 1.0 and took[False] > 3 * took[True], took
+
+
+CANCEL_WHILE_SAMPLING_LARGE = SCRIPT_PRELUDE + r"""
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 2560, 1440, 100
+scene.warptrace.samples = 64
+scene.warptrace.use_adaptive_sampling = False
+signalled = []
+def interrupt():
+    signalled.append(time.perf_counter())
+    os.kill(os.getpid(), signal.SIGINT)
+started = []
+def start_timer(*args):
+    started.append(time.perf_counter())
+    threading.Timer(DELAY, interrupt).start()
+if DELAY is None:  # a small render that compiles the kernels, if the cache is cold
+    scene.render.resolution_percentage, scene.warptrace.samples = 5, 1
+else:
+    bpy.app.handlers.render_pre.append(start_timer)
+bpy.ops.render.render()
+if signalled:
+    print(f"CANCEL TOOK {time.perf_counter() - signalled[0]:.3f}")
+"""
+
+
+def test_esc_while_a_large_frame_samples_acts_at_once(bpy_addon, tmp_path):
+    """A stop while the CPU samples a 2560 x 1440 frame, whose every sample takes seconds on 2 cores, ends the
+    render within half a second: a pass is cut into slices (options.cpu_slice_pixels) and the slices not yet
+    started are left out."""
+    import re
+    import subprocess
+    import sys
+
+    from tests.conftest import CORNELL_BLEND, ROOT
+
+    for delay in (None, 4.0):  # the first compiles the kernels (if the cache is cold); the second samples
+        script = (CANCEL_WHILE_SAMPLING_LARGE.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
+                  .replace("DELAY", repr(delay)))
+        proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+        log = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "Traceback" not in log, log
+    assert "(cancelled)" in log, log  # the second stopped while sampling, with samples kept
+    took = float(re.search(r"CANCEL TOOK ([0-9.]+)", proc.stdout).group(1))
+    assert took <= 0.5, log

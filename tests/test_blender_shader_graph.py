@@ -355,11 +355,11 @@ def render_both(bpy, tmp_path, cases, light_cases):
     from support.cycles import configure_cycles
 
     scene, pixels = build_grid(bpy, cases, light_cases)
-    configure_cycles(scene, samples=1, bounces=1, seed=0)
+    configure_cycles(scene, samples=1, bounces=0, seed=0)
     cycles = render_to_exr(bpy, str(tmp_path / "cycles.exr"), engine="CYCLES")
     scene.render.engine = "WARPTRACE"
     scene.warptrace.samples = 1
-    scene.warptrace.max_bounces = 1
+    scene.warptrace.max_bounces = 0  # direct light only, as Cycles'
     warptrace = render_to_exr(bpy, str(tmp_path / "warptrace.exr"))
     at = np.array(list(pixels.values()))
     return cycles[at[:, 0], at[:, 1], :3], warptrace[at[:, 0], at[:, 1], :3]

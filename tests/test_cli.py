@@ -108,3 +108,24 @@ def test_break_during_a_command_line_render_keeps_the_partial_image(tmp_path, bl
     done = int(re.search(r"Warp Trace: (\d+) samples", log).group(1))
     assert 8 <= done < 1 << 20, log
     assert_agrees(image[..., :3], cycles_reference(), grid=4, what="partial image vs Cycles")
+
+
+def test_denoise_in_a_blender_without_its_own_denoiser(tmp_path, blender_binary):
+    """Debian's Blender 3.4 has no OpenImageDenoise of its own: Denoise takes pyoidn's (requirements-blender34.txt),
+    and the 16-sample image's error against the reference falls, as with the bpy module's own OIDN."""
+    from support.metrics import rel_mse
+
+    setup = SETUP.replace("samples = 128", "samples = 16") + "; s.warptrace.use_adaptive_sampling = False"
+    images = {}
+    for denoise in (False, True):
+        out = tmp_path / ("denoised" if denoise else "noisy")
+        cmd = blender_command(blender_binary, out, setup + f"; s.warptrace.use_denoising = {denoise}")
+        proc = subprocess.run(cmd, env=blender_binary.env, capture_output=True, text=True, timeout=900)
+        log = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "Traceback" not in log, log
+        assert "OpenImageDenoise" not in log, log  # the warning of a missing denoiser
+        images[denoise] = read_rgba(out / "out_0001.exr")[..., :3]
+    ref = cycles_reference()
+    before, after = rel_mse(images[False], ref), rel_mse(images[True], ref)
+    # As test_blender_passes: OIDN with albedo and normal lowers this error by 8.5x (docs/accuracy.md).
+    assert after < 0.5 * before, (before, after)

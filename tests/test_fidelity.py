@@ -29,13 +29,17 @@ def reference(name: str) -> np.ndarray:
 
 def test_scene_files_hold_their_settings(bpy_addon):
     """The builders' render settings reach scene.warptrace in the saved files (a custom-property dict does not
-    under Blender 5.x: blend_scenes/builders.warptrace_settings)."""
+    under Blender 5.x: blend_scenes/builders.warptrace_settings). The bounces as Cycles counts them: the files
+    were saved with the older count, which the versioning brings to Cycles' on load."""
+    from addon.engine.properties import effective_bounces
+
     bpy = bpy_addon
     bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "fidelity", "film_wide_filter.blend"))
     settings = bpy.context.scene.warptrace
-    assert (settings.pixel_filter_type, settings.filter_width, settings.max_bounces) == ("BLACKMAN_HARRIS", 3.0, 8)
+    assert (settings.pixel_filter_type, settings.filter_width, effective_bounces(settings)) == \
+        ("BLACKMAN_HARRIS", 3.0, 7)
     bpy.ops.wm.open_mainfile(filepath=os.path.join(ROOT, "blend_scenes", "fidelity", "lights_area.blend"))
-    assert bpy.context.scene.warptrace.max_bounces == 6
+    assert effective_bounces(bpy.context.scene.warptrace) == 5
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))

@@ -16,9 +16,10 @@ from support.stats import assert_agrees  # noqa: E402
 pytestmark = pytest.mark.usefixtures("bpy_addon")
 
 
-def render(bpy, tmp_path, name, samples=32, bounces=8, seed=0):
+def render(bpy, tmp_path, name, samples=32, bounces=7, seed=0):
+    """Rendered with ``bounces`` as Cycles' Max Bounces (Total and Diffuse)."""
     s = bpy.context.scene.warptrace
-    s.samples, s.max_bounces, s.seed, s.device = samples, bounces, seed, "AUTO"
+    s.samples, s.max_bounces, s.diffuse_bounces, s.seed, s.device = samples, bounces, bounces, seed, "AUTO"
     return render_to_exr(bpy, str(tmp_path / f"{name}.exr"))
 
 

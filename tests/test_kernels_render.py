@@ -239,3 +239,35 @@ def test_a_start_without_a_gpu_says_nothing_of_cuda():
     assert proc.returncode == 0 and "started" in proc.stdout, proc.stderr
     assert "CUDA driver" not in proc.stderr, proc.stderr
     assert "keep this line" in proc.stderr and "drop me" not in proc.stderr, proc.stderr
+
+
+def test_a_stop_in_the_middle_of_a_pass_keeps_the_slices_done():
+    """A pass on the CPU is cut into slices (options.cpu_slice_pixels); a stop that comes while it runs leaves
+    the slices not yet started out (Esc within a slice's time at any resolution). The slices done hold exactly
+    the samples a whole pass gives them; the others none; the image is finite."""
+    import dataclasses as dc
+
+    from addon.kernels.options import DEFAULT_OPTIONS
+
+    v, t = uv_sphere(1.0, 16, 32)
+    scene = Scene(width=64, height=64, camera=look_at_camera((0, -3, 0), (0, 0, 0), fov_deg=40), vertices=v,
+                  triangles=t, triangle_material=np.zeros(len(t)), material_albedo=[[0.6] * 3],
+                  material_emission=[[0, 0, 0]], world_radiance=[1.0] * 3)
+    options = dc.replace(DEFAULT_OPTIONS, cpu_slice_pixels=1024)  # 4 slices of 16 rows
+    with Renderer(scene, device="cpu", threads=1, options=options) as whole:
+        assert whole.add_samples(1)  # the progressive loop's first pass is one sample (it measures the speed)
+        full = whole.film.mean()
+    calls = []
+
+    def stop_after_two_slices():
+        calls.append(1)
+        return len(calls) > 2  # the loop's check before the pass, then one between slices: 1 and 2 run
+
+    with Renderer(scene, device="cpu", threads=1, options=options) as r:
+        outcome = render_progressive(r, samples=2, should_stop=stop_after_two_slices)
+        counts = r.film.pixel_samples()
+        partial = r.film.mean()
+        assert np.all(np.isfinite(r.film.rgba()))
+    assert outcome.stopped_by == "cancel" and outcome.samples_done == 0
+    assert np.array_equal(counts[:32], np.full((32, 64), 1)) and np.all(counts[32:] == 0)
+    assert np.array_equal(partial[:32], full[:32])

@@ -68,7 +68,8 @@ def main(argv=None) -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--size", type=int, default=64, help="image width (0: the scene's)")
     ap.add_argument("--samples", type=int, default=16)
-    ap.add_argument("--bounces", type=int, default=8)
+    ap.add_argument("--bounces", type=int, default=8,
+                    help="the renderer's max_bounces: diffuse reflections, Cycles' Max Bounces + 1")
     ap.add_argument("--patterns", nargs="*", default=["SOBOL_BURLEY"])
     ap.add_argument("--noise-threshold", type=float, default=0.0)
     ap.add_argument("--repeat", type=int, default=3)

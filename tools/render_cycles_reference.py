@@ -9,8 +9,8 @@ It renders ``--runs`` independent images (different seeds) and writes channels R
 var.R, var.G, var.B, var.A: each pixel's variance of that mean, estimated from the spread of the runs
 (s² / runs).
 Matched settings: CPU; the pixel filter warptrace uses (default: Blackman-Harris 1.5 px, Cycles' and
-warptrace's default); no clamping, denoising or adaptive sampling; Cycles' Max Bounces = warptrace's max
-bounces - 1 (Cycles' 0 already includes direct light).
+warptrace's default); no clamping, denoising or adaptive sampling; every kind of Cycles' Max Bounces set to the
+bounces warptrace makes (the smaller of its Max Bounces and Diffuse Bounces, counted as Cycles counts them).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ import bpy  # noqa: E402
 
 import addon  # noqa: E402
 from addon.engine import compat  # noqa: E402
+from addon.engine.properties import effective_bounces  # noqa: E402
 from support.cycles import configure_cycles, use_diffuse_stand_ins  # noqa: E402
 from support.exr import read_exr, write_exr  # noqa: E402
 from support.metrics import reference_variance  # noqa: E402
@@ -46,7 +47,7 @@ def render_cycles(blend: str, size: int, samples: int, bounces: int | None, seed
     if stand_ins:
         print(f"{use_diffuse_stand_ins()} shaders replaced by warptrace's diffuse stand-ins", flush=True)
     ours = scene.warptrace
-    configure_cycles(scene, samples, ours.max_bounces if bounces is None else bounces, seed,
+    configure_cycles(scene, samples, effective_bounces(ours) if bounces is None else bounces, seed,
                      ours.pixel_filter_type, ours.filter_width)
     scene.render.resolution_percentage = 100
     aspect = scene.render.resolution_y / scene.render.resolution_x
@@ -66,7 +67,8 @@ def main(argv=None) -> None:
     ap.add_argument("--size", type=int, default=64, help="image width in pixels (height keeps the aspect)")
     ap.add_argument("--samples", type=int, default=4096)
     ap.add_argument("--runs", type=int, default=4)
-    ap.add_argument("--bounces", type=int, help="warptrace's max bounces to match (default: the scene's)")
+    ap.add_argument("--bounces", type=int, help="Cycles' Max Bounces, of every kind (default: the bounces the "
+                    "scene's warptrace settings make)")
     ap.add_argument("--diffuse-stand-ins", action="store_true",
                     help="render the shaders warptrace stands in by a diffuse as that diffuse")
     args = ap.parse_args(argv)

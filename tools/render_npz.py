@@ -52,7 +52,8 @@ def main(argv=None) -> None:
     ap.add_argument("--device", action="append", help="Warp device(s); default: cpu and every CUDA device")
     ap.add_argument("--samples", type=int, default=256)
     ap.add_argument("--size", type=int, help="image width (default: the scene's)")
-    ap.add_argument("--bounces", type=int, default=8)
+    ap.add_argument("--bounces", type=int, default=8,
+                    help="the renderer's max_bounces: diffuse reflections, Cycles' Max Bounces + 1")
     ap.add_argument("--json", help="append the results to this JSON-lines file")
     ap.add_argument("--pattern", nargs="*", default=["SOBOL_BURLEY"], choices=["SOBOL_BURLEY", "RANDOM"],
                     help="sampling patterns to compare")

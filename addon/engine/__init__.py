@@ -1,8 +1,8 @@
-"""The Blender side of warptrace: everything that imports bpy (engine, export, properties, UI)."""
+"""The Blender side of warptrace: everything that imports bpy (engine, export, properties, UI, versioning)."""
 
-from . import properties, render_engine, ui
+from . import properties, render_engine, ui, versioning, warmup
 
-_MODULES = (properties, ui, render_engine)
+_MODULES = (properties, versioning, ui, render_engine, warmup)
 
 
 def register():

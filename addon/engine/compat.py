@@ -10,18 +10,19 @@ import numpy as np
 
 VERSION = bpy.app.version
 
-# Material, light and world panels became EEVEE-only (new names) in 4.2.
-_PANELS_4_2 = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "DATA_PT_EEVEE_light",
-               "DATA_PT_spot", "EEVEE_WORLD_PT_surface")
-_PANELS_3_X = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "DATA_PT_light",
-               "DATA_PT_EEVEE_light", "DATA_PT_spot", "EEVEE_WORLD_PT_surface", "DATA_PT_area")
-# Panels of BLENDER_RENDER that make no sense for a path tracer.
-EXCLUDED_PANELS = frozenset({"VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes"})
+# Material and world panels are EEVEE's (not BLENDER_RENDER's), by the same names in 3.4 and 4.2+.
+_MATERIAL_WORLD_PANELS = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface")
+# Panels of BLENDER_RENDER that make no sense for a path tracer, and the light panels warptrace draws itself
+# (ui.WarptraceLightPanel): Blender's BLENDER_RENDER Light panel has only the type in 3.4 and 5.x (EEVEE's,
+# which 3.4 fills with EEVEE's factors, has the rest), 3.4's Area Shape repeats it, and the Beam Shape (Spot
+# Shape in 3.4) sits under EEVEE's Light panel; 3.4's Falloff Curve is a setting Cycles does not use either.
+EXCLUDED_PANELS = frozenset({"VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes", "DATA_PT_light", "DATA_PT_area",
+                             "DATA_PT_spot", "DATA_PT_falloff_curve"})
 
 
 def extra_panel_names() -> tuple[str, ...]:
-    """Material, light and world panels to show for our engine besides those marked BLENDER_RENDER."""
-    return _PANELS_4_2 if VERSION >= (4, 2, 0) else _PANELS_3_X
+    """Material and world panels to show for our engine besides those marked BLENDER_RENDER."""
+    return _MATERIAL_WORLD_PANELS
 
 
 def principled_emission_color(node):
@@ -33,8 +34,11 @@ def set_still_output(image_settings, file_format: str, color_depth: str, color_m
     """Save renders as still images in ``file_format`` (e.g. 'OPEN_EXR', '32', with alpha), also from a file
     saved for video output: since 5.0 such a file's ``media_type`` is 'VIDEO' and its formats are the video
     ones until it is set back to 'IMAGE'; 3.4 lists every format under ``file_format``. (A video's colour mode
-    is RGB: it is set too.)"""
-    if getattr(image_settings, "media_type", "IMAGE") not in {"IMAGE", file_format}:
+    is RGB: it is set too.) 'OPEN_EXR_MULTILAYER' (every pass in one file) is the only format of the media type
+    'MULTI_LAYER_IMAGE' since 5.0."""
+    if file_format == "OPEN_EXR_MULTILAYER" and hasattr(image_settings, "media_type"):
+        image_settings.media_type = "MULTI_LAYER_IMAGE"
+    elif getattr(image_settings, "media_type", "IMAGE") not in {"IMAGE", file_format}:
         image_settings.media_type = "IMAGE"
     if image_settings.file_format != file_format:
         image_settings.file_format = file_format
@@ -229,6 +233,15 @@ def write_pass(render_pass, pixels) -> None:
         render_pass.rect.foreach_set(pixels.reshape(-1, channels))
 
 
+def image_shader():
+    """The builtin shader that draws a texture on a 2D rectangle (attributes ``pos``, ``texCoord``; sampler
+    ``image``), as gpu_extras' draw_texture_2d of each version uses: '2D_IMAGE' before 4.0, 'IMAGE' since (4.0
+    dropped the 2D_ names). Drawing only: ``gpu`` is imported here, not at start-up (background mode lacks it)."""
+    import gpu
+
+    return gpu.shader.from_builtin("IMAGE" if VERSION >= (4, 0, 0) else "2D_IMAGE")
+
+
 # Principled BSDF layers warptrace does not model (export/shader_graph.py stands them in): (what to call it,
 # socket names 4.0+ then 3.x, value at which the layer is absent).
 PRINCIPLED_UNMODELLED = (
@@ -296,3 +309,37 @@ def pointcloud_arrays(pointcloud):
     if m is not None and m.data_type == "INT" and m.domain == "POINT":
         m.data.foreach_get("value", slots)
     return centres.reshape(n, 3), radius, slots
+
+
+def kernel_cache_dir() -> str | None:
+    """The folder of Blender's user files where Warp keeps warptrace's compiled kernels (created), or None where
+    Blender gives none (Warp then uses its own default).
+
+    An extension (4.2+; its package is ``bl_ext.<repository>.warptrace``) gets its own user folder from
+    ``bpy.utils.extension_path_user``, which Blender documents as the place for an extension's files (kept
+    across upgrades, unlike the extension's own folder). A legacy add-on (3.4 to 4.1, or installed as one in
+    4.2+) and the bpy module have no such folder: there it is ``warptrace/kernel_cache`` in Blender's user
+    'DATAFILES' folder (``bpy.utils.user_resource``, in every version; Blender has no user cache resource)."""
+    package = __package__.rpartition(".")[0]  # the add-on's root package (this module is in its engine/)
+    if package.startswith("bl_ext.") and hasattr(bpy.utils, "extension_path_user"):
+        path = bpy.utils.extension_path_user(package, path="kernel_cache", create=True)
+    else:
+        path = bpy.utils.user_resource("DATAFILES", path="warptrace/kernel_cache", create=True)
+    return path or None
+
+
+def new_compositor(scene):
+    """A new, empty compositor node tree for ``scene`` and the input socket its result goes to. Since 5.0 the
+    compositor is a node group (``scene.compositing_node_group``) whose Group Output's Image is the result;
+    before, the scene's own tree (``use_nodes``) with a Composite node."""
+    if VERSION >= (5, 0, 0):
+        tree = bpy.data.node_groups.new("Compositing", "CompositorNodeTree")
+        tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+        scene.compositing_node_group = tree
+        output = tree.nodes.new("NodeGroupOutput")
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
+        tree.nodes.clear()
+        output = tree.nodes.new("CompositorNodeComposite")
+    return tree, output.inputs[0]

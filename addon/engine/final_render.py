@@ -19,9 +19,13 @@ from ..kernels.integrator.path import load_kernels
 from ..kernels.render.devices import resolve_devices
 from ..kernels.render.multidevice import MultiDeviceRenderer
 from ..kernels.render.renderer import create_renderer
-from . import compat
+from ..kernels.runtime import init_warp
+from . import compat, preview
+from .denoising import DenoiseError, denoise_combined
 from .errors import ErrorLog, ExportError
 from .export import export_scene
+from .passes import needs_data_passes, requested_passes, write_passes
+from .properties import effective_bounces, kernel_bounces
 
 UPDATE_INTERVAL = 1.0
 
@@ -51,7 +55,9 @@ def sample_subset(settings) -> tuple[int, int]:
 
 
 def _render(engine, depsgraph, should_stop) -> None:
-    settings = depsgraph.scene_eval.warptrace
+    init_warp(kernel_cache_dir=compat.kernel_cache_dir())  # Warp's kernels go to Blender's user folder
+    # Material, light and world thumbnails: their own settings, and quiet (preview.py).
+    engine, settings = preview.adapt(engine, depsgraph.scene_eval.warptrace)
     first_sample, samples = sample_subset(settings)
     if samples == 0:
         engine.report({"ERROR"}, f"Warp Trace: the Sample Subset's offset ({first_sample}) is not below Samples "
@@ -70,33 +76,36 @@ def _render(engine, depsgraph, should_stop) -> None:
     if cancelled_before_sampling(engine, should_stop, log):
         return
 
-    devices, warning = resolve_devices(settings.device, settings.cuda_devices)
-    if warning:
-        log.warn(warning)
+    devices, data_passes, kernels = render_kernels(scene, depsgraph, log)
     device_name = " + ".join(describe_device(d) for d in devices)
     engine.update_stats("", f"Warp Trace | Loading kernels (compiled on first use) | {device_name}")
-    for device in devices:
-        load_kernels(device, features_of(scene, settings.sampling_pattern, device))
-    if cancelled_before_sampling(engine, should_stop, log):
+    loaded, _ = run_cancellable(lambda: [load_kernels(d, f) for d, f in kernels], should_stop)
+    if cancelled_before_sampling(engine, lambda: not loaded or should_stop(), log):
         return
     engine.update_stats("", f"Warp Trace | Building BVH of {scene.num_triangles} triangles | {device_name}")
     cache = persistent_geometry(engine, depsgraph.scene_eval.render.use_persistent_data and len(devices) == 1)
-    if len(devices) > 1:
-        renderer = MultiDeviceRenderer(scene, devices, max_bounces=settings.max_bounces, seed=settings.seed,
-                                       pattern=settings.sampling_pattern, sample_offset=first_sample)
-    else:
-        renderer, warning = create_renderer(scene, devices[0], max_bounces=settings.max_bounces,
-                                            seed=settings.seed, pattern=settings.sampling_pattern,
-                                            geometry_cache=cache, sample_offset=first_sample)
-        if warning:
-            log.warn(warning)
-            device_name = describe_device(renderer.device)
+
+    def build():
+        if len(devices) > 1:
+            return MultiDeviceRenderer(scene, devices, max_bounces=kernel_bounces(settings), seed=settings.seed,
+                                       pattern=settings.sampling_pattern, sample_offset=first_sample), None
+        return create_renderer(scene, devices[0], max_bounces=kernel_bounces(settings), seed=settings.seed,
+                               pattern=settings.sampling_pattern, geometry_cache=cache,
+                               sample_offset=first_sample, data_passes=data_passes)
+
+    built, made = run_cancellable(build, should_stop, abandon=lambda made: made[0].close())
+    if cancelled_before_sampling(engine, lambda: not built, log):
+        return
+    renderer, warning = made
+    if warning:
+        log.warn(warning)
+        device_name = describe_device(renderer.device)
     try:
         for message in renderer.warnings:
             log.warn(message)
         log.report_to(engine)
         outcome = _render_passes(engine, renderer, settings, device_name, first_sample, samples,
-                                 len(log.messages), should_stop)
+                                 len(log.messages), should_stop, depsgraph)
         last_render.clear()
         mean_samples = float(renderer.film.pixel_samples().mean())
         last_render.update(samples=outcome.samples_done, seconds=outcome.seconds, device=device_name,
@@ -115,6 +124,59 @@ def _render(engine, depsgraph, should_stop) -> None:
                                 f"{outcome.seconds:.2f} s on {device_name}" + ending.get(outcome.stopped_by, "") + kept)
     finally:
         renderer.close()
+
+
+def render_kernels(scene, depsgraph, log: ErrorLog):
+    """(devices, whether data passes are recorded, [(device, Features)]): where the render of the exported
+    ``scene`` runs, and the integrator kernels it needs there (also what warmup.py compiles ahead)."""
+    settings = depsgraph.scene_eval.warptrace
+    devices, warning = resolve_devices(settings.device, settings.cuda_devices)
+    if warning:
+        log.warn(warning)
+    data_passes = needs_data_passes(depsgraph.scene_eval, depsgraph.view_layer)
+    if data_passes and len(devices) > 1:
+        log.warn("the Depth, Position, Normal, Emission and denoising passes and Denoise need one device: "
+                 "rendering on the first GPU only (set Device to CUDA)")
+        devices = devices[:1]
+    kernels = [(d, features_of(scene, settings.sampling_pattern, d, data_passes=data_passes)) for d in devices]
+    return devices, data_passes, kernels
+
+
+CANCEL_POLL_SECONDS = 0.05
+"""How often a stage that runs in a thread of its own looks for Esc (well within the half second a user waits)."""
+
+
+def run_cancellable(work, should_stop, abandon=None) -> tuple[bool, object]:
+    """``work()`` in a thread of its own while this thread looks for a stop every CANCEL_POLL_SECONDS: (True,
+    its result), or (False, None) as soon as ``should_stop()`` is true. Work that was stopped goes on to its
+    end in its thread (so kernels being compiled are compiled for the next render) and its result then goes
+    to ``abandon``. An exception of ``work`` is raised here."""
+    done = threading.Event()
+    outcome: dict = {}
+    lock = threading.Lock()
+
+    def run():
+        try:
+            outcome["result"] = work()
+        except BaseException as e:  # handed to the waiting thread
+            outcome["error"] = e
+        with lock:
+            done.set()
+            left = outcome.get("abandoned", False)
+        if left and abandon is not None and "result" in outcome:
+            abandon(outcome["result"])
+
+    threading.Thread(target=run, name="warptrace-setup", daemon=True).start()
+    while not done.wait(CANCEL_POLL_SECONDS):
+        if should_stop():
+            with lock:
+                if not done.is_set():
+                    outcome["abandoned"] = True
+                    return False, None
+            break
+    if "error" in outcome:
+        raise outcome["error"]
+    return True, outcome["result"]
 
 
 def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
@@ -175,7 +237,7 @@ def cancelled_before_sampling(engine, should_stop, log: ErrorLog) -> bool:
 
 
 def _render_passes(engine, renderer, settings, device_name, first_sample: int, samples: int, warnings: int,
-                   should_stop):
+                   should_stop, depsgraph):
     # begin_result's rectangle is relative to the render region (Blender's border), which the film covers.
     width, height = renderer.region[2], renderer.region[3]
     result = engine.begin_result(0, 0, width, height)
@@ -197,6 +259,7 @@ def _render_passes(engine, renderer, settings, device_name, first_sample: int, s
             update_interval=UPDATE_INTERVAL,
             noise_threshold=settings.noise_threshold if settings.use_adaptive_sampling else 0.0,
             adaptive_min_samples=settings.adaptive_min_samples)
+        write_final_passes(engine, result.layers[0], renderer.film, renderer.scene.origin, depsgraph)
     finally:
         engine.end_result(result)
     # Metadata goes on the frame's whole result (as Cycles stamps its own), which is what Blender saves.
@@ -206,6 +269,26 @@ def _render_passes(engine, renderer, settings, device_name, first_sample: int, s
     return outcome
 
 
+def write_final_passes(engine, layer, film, origin, depsgraph) -> None:
+    """The passes besides Combined that the view layer asks for, once the samples are done; with Denoise on,
+    Combined denoised (the noisy image kept in Noisy Image). A denoiser that cannot run is said, and the noisy
+    image stays."""
+    scene, view_layer = depsgraph.scene_eval, depsgraph.view_layer
+    settings = scene.warptrace
+    if not requested_passes(scene, view_layer) and not settings.use_denoising:
+        return
+    rgba = film.rgba()
+    images = film.passes(origin)
+    images["Noisy Image"] = rgba
+    write_passes(layer, images)
+    if settings.use_denoising:
+        engine.update_stats("", "Warp Trace | Denoising")
+        try:
+            compat.write_pass(layer.passes["Combined"], denoise_combined(rgba, images, settings))
+        except DenoiseError as e:
+            engine.report({"WARNING"}, f"Warp Trace: {e}; the image is not denoised")
+
+
 def render_metadata(settings, first_sample: int, outcome) -> dict[str, str]:
     """What a render writes into its image's metadata (an EXR's header, as Cycles writes "cycles.*" fields):
     which samples of which sequence it holds, so that tools/merge_chunks.py can add subsets of one frame."""
@@ -213,6 +296,6 @@ def render_metadata(settings, first_sample: int, outcome) -> dict[str, str]:
     return {
         "warptrace.sample_offset": str(first_sample), "warptrace.samples": str(outcome.samples_done),
         "warptrace.samples_total": str(settings.samples), "warptrace.seed": str(settings.seed),
-        "warptrace.pattern": settings.sampling_pattern, "warptrace.max_bounces": str(settings.max_bounces),
+        "warptrace.pattern": settings.sampling_pattern, "warptrace.max_bounces": str(effective_bounces(settings)),
         "warptrace.noise_threshold": f"{threshold:g}", "warptrace.stopped_by": outcome.stopped_by,
     }

@@ -1,6 +1,7 @@
 """The RenderEngine Blender sees (id WARPTRACE). Thin, as Cycles' is: each method forwards to a module.
 
-The renderer (``final_render``, which needs warp-lang) is imported on the first render, not at registration,
+F12 and thumbnails go to ``final_render`` (``preview`` picks a thumbnail's settings), the Rendered viewport to
+``viewport``. These need warp-lang and are imported on the first render or redraw, not at registration,
 so that the engine is there even where warp-lang is missing: a render then says, in one line, what to install
 and where, instead of Blender's "engine not found" or a traceback at start-up."""
 
@@ -11,6 +12,7 @@ import sys
 
 import bpy
 
+from .passes import register_passes
 from .ui import ENGINE_ID
 
 WARP_REQUIREMENT = "warp-lang==1.19.0"
@@ -33,10 +35,16 @@ def missing_warp_message() -> str | None:
 class WarptraceRenderEngine(bpy.types.RenderEngine):
     bl_idname = ENGINE_ID
     bl_label = "Warp Trace"
-    bl_use_preview = False
+    # Material, light and world thumbnails are rendered by warptrace (render() with is_preview: preview.py).
+    bl_use_preview = True
+    # Material Preview shading is drawn by EEVEE, as with Cycles; Rendered shading by view_draw below.
+    bl_use_eevee_viewport = True
     # False keeps Blender's own shader nodes (Principled BSDF, Diffuse BSDF, Emission) for our materials.
     bl_use_shading_nodes_custom = False
     bl_use_postprocess = True
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        register_passes(self, scene, renderlayer)
 
     def render(self, depsgraph):
         message = missing_warp_message()
@@ -46,6 +54,27 @@ class WarptraceRenderEngine(bpy.types.RenderEngine):
         from . import final_render
 
         final_render.render(self, depsgraph)
+
+    def view_update(self, context, depsgraph):
+        message = missing_warp_message()
+        if message is not None:
+            self.update_stats("", message)
+            return
+        from . import viewport
+
+        viewport.view_update(self, context, depsgraph)
+
+    def view_draw(self, context, depsgraph):
+        if missing_warp_message() is not None:
+            return
+        from . import viewport
+
+        viewport.view_draw(self, context, depsgraph)
+
+    def __del__(self):
+        viewport = sys.modules.get(f"{__package__}.viewport")  # only where a viewport was ever drawn
+        if viewport is not None:
+            viewport.free(self)
 
 
 def register():

@@ -120,8 +120,34 @@ class RouletteOptions:
 
 
 @dataclass(frozen=True)
+class InteractiveOptions:
+    """How the viewport's interactive render spends its time (render/interactive.py): each redraw samples for
+    what is left of ``frame_seconds`` once Blender's own drawing is done, so that Blender stays responsive and
+    the image refines at a steady rate."""
+
+    frame_seconds: float = 0.09
+    """The period of a redraw: sampling, plus the time between updates (Blender drawing the image and the
+    rest of its window, measured), about 11 updates a second (docs/benchmark-history.md)."""
+    min_update_seconds: float = 0.015
+    """Sampling time of an update however long Blender's drawing takes."""
+    cpu_start_divider: int = 4
+    """After a restart the first updates render 1/d of the region's width and height, d halving from this to
+    1, one sample each, before the full frame accumulates: on the CPU, navigation shows an image at once."""
+    cuda_start_divider: int = 1
+
+    def start_divider(self, device) -> int:
+        return max(1, self.cuda_start_divider if is_cuda(device) else self.cpu_start_divider)
+
+
+@dataclass(frozen=True)
 class RenderOptions:
     """Every tunable decision of a render (see the module's docstring)."""
+
+    cpu_slice_pixels: int = 1 << 16
+    """On the CPU a pass is cut into row slices of at most this many pixels (and at least four per thread):
+    a stop is looked for between slices, so that Esc acts within one slice's time (about 0.1 s a sample on
+    a 2-core VM) whatever the resolution. Slicing changes no pixel's value (each pixel's samples are added in
+    order by one thread)."""
 
     cpu_bvh: BvhOptions = CPU_BVH
     cuda_bvh: BvhOptions = CUDA_BVH
@@ -129,6 +155,8 @@ class RenderOptions:
     """The integrator's launch on a GPU (the CPU always builds one kernel, whatever this says)."""
     lights: LightOptions = LightOptions()
     roulette: RouletteOptions = RouletteOptions()
+    interactive: InteractiveOptions = InteractiveOptions()
+    """The viewport's updates (not the kernels': no part of any cache key)."""
 
     def bvh_for(self, device) -> BvhOptions:
         """The BVH options of ``device``'s kind."""

@@ -18,11 +18,19 @@ NO_CUDA_DRIVER = "Could not find or load the NVIDIA CUDA driver"
 warptrace renders on the CPU as it should: dropped, every other line of the start kept."""
 
 
-def init_warp() -> None:
+def init_warp(kernel_cache_dir: str | None = None) -> None:
     """Initialize Warp once, quietly (Blender's console is no place for Warp's banner, nor for its notice that a
-    CPU-only machine has no CUDA driver)."""
+    CPU-only machine has no CUDA driver).
+
+    ``kernel_cache_dir``: the folder for Warp's compiled kernels, which the host application chooses (inside
+    Blender the engine passes Blender's user folder for warptrace); Warp adds its version below it. It takes
+    effect on the first initialization only (Warp reads ``warp.config.kernel_cache_dir`` when it starts), and
+    never over the user's own choice: ``WARP_CACHE_PATH`` in the environment, or a ``kernel_cache_dir`` already
+    set in Warp's config. Without any of them Warp uses its default, the system's user cache folder."""
     global _initialized
     if not _initialized:
+        if kernel_cache_dir and "WARP_CACHE_PATH" not in os.environ and wp.config.kernel_cache_dir is None:
+            wp.config.kernel_cache_dir = kernel_cache_dir
         wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
         without_line(NO_CUDA_DRIVER, wp.init)
         _initialized = True

@@ -30,7 +30,8 @@ from fidelity import build_fidelity_scenes as fidelity  # noqa: E402
 SIZE = 96
 
 
-def _finish(scene, bounces: int = 8) -> None:
+def _finish(scene, bounces: int = 7) -> None:
+    """``bounces``: Cycles' Max Bounces, Total and Diffuse."""
     for ob in scene.objects:
         if ob.type == "LIGHT" and ob.data.type == "AREA":
             # Mitsuba cannot hide one emitter from the camera (Blender's new lights are): make them visible.
@@ -38,7 +39,8 @@ def _finish(scene, bounces: int = 8) -> None:
     scene.render.resolution_x = scene.render.resolution_y = SIZE
     scene.render.resolution_percentage = 100
     # A 1-pixel box filter: the one filter all three renderers have (Mitsuba has no Blackman-Harris).
-    builders.warptrace_settings(scene, samples=64, max_bounces=bounces, pixel_filter_type="BOX", filter_width=1.0)
+    builders.warptrace_settings(scene, samples=64, max_bounces=bounces, diffuse_bounces=bounces,
+                                pixel_filter_type="BOX", filter_width=1.0)
 
 
 def cornell():
@@ -115,7 +117,7 @@ def instanced():
 
 def many_lights():
     fidelity.lights_many()
-    _finish(bpy.context.scene, bounces=6)
+    _finish(bpy.context.scene, bounces=5)
 
 
 SCENES = {"cornell": cornell, "sun_room": sun_room, "million": million, "instanced": instanced,

@@ -23,8 +23,9 @@ import builders  # noqa: E402
 SIZE = 64
 
 
-def _settings(scene, samples: int = 64, bounces: int = 6) -> None:
-    builders.warptrace_settings(scene, samples=samples, max_bounces=bounces)
+def _settings(scene, samples: int = 64, bounces: int = 5) -> None:
+    """``bounces``: Cycles' Max Bounces, Total and Diffuse (the references' Cycles renders make as many)."""
+    builders.warptrace_settings(scene, samples=samples, max_bounces=bounces, diffuse_bounces=bounces)
 
 
 def _room(scene, light_strength: float = 12.0, world: float = 0.05):
@@ -210,7 +211,7 @@ def camera_orthographic():
     cam.ortho_scale = 2.6
     cam.shift_x = 0.06
     cam.shift_y = -0.04
-    _settings(scene, bounces=8)
+    _settings(scene, bounces=7)
     return scene
 
 
@@ -227,7 +228,7 @@ def camera_framing():
     r.use_border = True
     r.use_crop_to_border = False
     r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.2, 0.85, 0.1, 0.9
-    _settings(scene, bounces=8)
+    _settings(scene, bounces=7)
     return scene
 
 
@@ -251,7 +252,8 @@ def camera_depth_of_field():
 def film_wide_filter():
     """The Cornell box with a Blackman-Harris filter 3 pixels wide (Cycles' filter, wider than its default)."""
     scene = _cornell_box()
-    builders.warptrace_settings(scene, samples=64, max_bounces=8, pixel_filter_type="BLACKMAN_HARRIS", filter_width=3.0)
+    builders.warptrace_settings(scene, samples=64, max_bounces=7, diffuse_bounces=7,
+                                pixel_filter_type="BLACKMAN_HARRIS", filter_width=3.0)
     return scene
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kernels.scene import Film, Points, Scene
+from ...kernels.scene import Camera, Film, Points, Scene
 from ..errors import ErrorLog
 from .camera import export_camera, render_resolution
 from .lights import export_lights
@@ -29,12 +29,13 @@ def export_film(scene) -> Film:
     return film
 
 
-def export_scene(depsgraph, log: ErrorLog) -> Scene:
-    """Everything the kernels need to render ``depsgraph``'s scene. Positions are relative to the camera
-    (float64 subtraction before the float32 cast), so scenes far from the world origin keep their precision.
-    Raises ExportError when the scene cannot render at all (no camera)."""
+def export_scene(depsgraph, log: ErrorLog, camera: Camera | None = None) -> Scene:
+    """Everything the kernels need to render ``depsgraph``'s scene, seen by ``camera`` (world space; the
+    viewport's) or else the scene camera. Positions are relative to the camera (float64 subtraction before the
+    float32 cast), so scenes far from the world origin keep their precision. Raises ExportError when the scene
+    cannot render at all (no camera)."""
     scene = depsgraph.scene_eval
-    camera = export_camera(scene, depsgraph, log)
+    camera = export_camera(scene, depsgraph, log) if camera is None else camera
     origin = camera.to_world[:3, 3].copy()
     camera.to_world[:3, 3] = 0.0
     meshes, instances = export_meshes(depsgraph, origin, log)
@@ -63,6 +64,7 @@ def export_scene(depsgraph, log: ErrorLog) -> Scene:
         origin=origin,
         triangle_object=triangle_object,
         object_names=meshes.object_names,
+        object_visibility=np.array(meshes.object_visibility, np.int32),
         material_names=meshes.material_names,
     )
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...kernels.scene import Instances, split_corner_normals
+from ...kernels.scene import ALL_VISIBLE, OBJECT_VISIBILITY, Instances, split_corner_normals
 from .. import compat
 from ..errors import ErrorLog
 from .materials import MaterialParams, export_material
@@ -61,6 +61,7 @@ class MeshExport:
     instance_corner_uvs: list = field(default_factory=list)  # the same per unique instanced mesh
     instance_corner_colours: list = field(default_factory=list)
     object_names: list[str] = field(default_factory=list)
+    object_visibility: list[int] = field(default_factory=list)  # per object of object_names: its flags
     materials: list[MaterialParams] = field(default_factory=list)
     material_names: list[str] = field(default_factory=list)
     _material_index: dict = field(default_factory=dict)
@@ -74,7 +75,14 @@ class MeshExport:
             self.material_names.append(key or "(no material)")
         return self._material_index[key]
 
-    def add(self, name: str, local: LocalMesh, matrix: np.ndarray, origin: np.ndarray, slot_materials: np.ndarray):
+    def add_object(self, name: str, visibility: int) -> int:
+        """A new object of ``object_names`` with its visibility flags: its index."""
+        self.object_names.append(name)
+        self.object_visibility.append(visibility)
+        return len(self.object_names) - 1
+
+    def add(self, name: str, local: LocalMesh, matrix: np.ndarray, origin: np.ndarray, slot_materials: np.ndarray,
+            visibility: int = ALL_VISIBLE):
         with np.errstate(invalid="ignore", over="ignore"):  # NaN/Inf vertices: dropped, with a warning, later
             world = local.vertices.astype(np.float64) @ matrix[:3, :3].T + (matrix[:3, 3] - origin)
         self.vertices.append(world.astype(np.float32))
@@ -100,8 +108,7 @@ class MeshExport:
         self.triangles.append(triangles + self._vertex_count)
         self._vertex_count += len(local.vertices)
         self.triangle_material.append(triangle_material if drawn.all() else triangle_material[drawn])
-        self.triangle_object.append(np.full(len(triangles), len(self.object_names), np.int32))
-        self.object_names.append(name)
+        self.triangle_object.append(np.full(len(triangles), self.add_object(name, visibility), np.int32))
 
     def arrays(self):
         def cat(parts, shape, dtype):
@@ -248,19 +255,31 @@ def export_meshes(depsgraph, origin: np.ndarray, log: ErrorLog) -> tuple[MeshExp
         # Emitters are flattened, so that next-event estimation sees them; so are meshes with a surface that is
         # not drawn (its triangles are left out, which a shared mesh cannot do per instance).
         flatten = any(max(export.materials[m].emission) > 0 or not export.materials[m].visible
-                      for _, table, _ in drawn for m in table)
+                      for _, table, _, _ in drawn for m in table)
         if len(drawn) >= INSTANCE_MIN_USES and not flatten:
             mesh_index = len(meshes)
             meshes.append(local)
-            for matrix, table, name in drawn:
-                export.object_names.append(name)
-                instance_uses.append((mesh_index, matrix, table, len(export.object_names) - 1))
+            for matrix, table, name, visibility in drawn:
+                instance_uses.append((mesh_index, matrix, table, export.add_object(name, visibility)))
         else:
-            for matrix, table, name in drawn:
-                export.add(name, local, matrix, origin, table)
+            for matrix, table, name, visibility in drawn:
+                export.add(name, local, matrix, origin, table, visibility)
     export.instance_corner_uvs = [(len(m.triangles), m.uvs) for m in meshes]
     export.instance_corner_colours = [(len(m.triangles), m.colours) for m in meshes]
     return export, build_instances(meshes, instance_uses, origin)
+
+
+def object_visibility(ob, table: np.ndarray, export: MeshExport, log: ErrorLog) -> int:
+    """The OBJECT_VISIBILITY flags of ``ob``: Blender's Object > Visibility > Ray Visibility (Camera, Diffuse,
+    Shadow; every other kind of ray is diffuse in warptrace or absent) and Holdout, as Cycles reads them."""
+    flags = sum(bit for bit, on in ((OBJECT_VISIBILITY["CAMERA"], ob.visible_camera),
+                                    (OBJECT_VISIBILITY["DIFFUSE"], ob.visible_diffuse),
+                                    (OBJECT_VISIBILITY["SHADOW"], ob.visible_shadow),
+                                    (OBJECT_VISIBILITY["HOLDOUT"], ob.is_holdout)) if on)
+    if not ob.visible_diffuse and any(max(export.materials[m].emission) > 0 for m in table):
+        log.warn(f"object '{ob.name}' emits with Diffuse ray visibility off: diffuse rays pass through it, but "
+                 "light sampling still lights surfaces with it (Cycles' does not)")
+    return flags
 
 
 def add_use(export: MeshExport, cache: dict, uses: dict, ob, matrix: np.ndarray, name: str, log: ErrorLog) -> None:
@@ -276,7 +295,7 @@ def add_use(export: MeshExport, cache: dict, uses: dict, ob, matrix: np.ndarray,
     if cache[key] is not None:
         table = slot_materials(ob, export, log)
         read_corner_layers(ob, cache[key], *needed_layers(export.materials, table), log)
-        uses.setdefault(key, []).append((matrix, table, name))
+        uses.setdefault(key, []).append((matrix, table, name, object_visibility(ob, table, export, log)))
 
 
 def read_corner_layers(ob, local: LocalMesh, uv_names: set, colour_names: set, log: ErrorLog) -> None:
@@ -332,5 +351,5 @@ def add_points(export: MeshExport, ob, matrix: np.ndarray, origin: np.ndarray, l
     export.point_centres.append(world.astype(np.float32))
     export.point_radius.append((radius * abs(np.linalg.det(linear)) ** (1.0 / 3.0)).astype(np.float32))
     export.point_material.append(materials.astype(np.int32))
-    export.point_object.append(np.full(len(radius), len(export.object_names), np.int32))
-    export.object_names.append(ob.name)
+    index = export.add_object(ob.name, object_visibility(ob, table, export, log))
+    export.point_object.append(np.full(len(radius), index, np.int32))

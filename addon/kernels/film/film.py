@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from .data_passes import DataPassArrays, DataPasses
+
 
 @wp.struct
 class FilmArrays:
@@ -27,6 +29,8 @@ class FilmArrays:
     """Per pixel: rays traced (closest-hit and shadow), for rays/s."""
     counts: wp.array(dtype=wp.int32)
     """Per pixel: samples taken."""
+    passes: DataPassArrays
+    """The first hits' data passes (data_passes.py), where the render asked for them."""
 
 
 @wp.struct
@@ -111,18 +115,35 @@ class FilmEstimates:
         """(H, W, 3) float64 unbiased estimate of each pixel estimate's variance, s² / n (inf below 2 samples)."""
         return self.estimates()[1]
 
+    def passes(self, origin=(0.0, 0.0, 0.0)) -> dict[str, np.ndarray]:
+        """Blender's pass name -> (H, W, C) float32 image, row 0 at the bottom: the data passes (where this film
+        gathered them; positions from the scene's ``origin`` in Blender's world) and the film's own statistics,
+        each pixel's noise (the standard error of its estimate, per channel; 0 below 2 samples) and sample count
+        (Cycles' Debug Sample Count, not normalized)."""
+        _, variance, n = self.estimates()
+        out = self._data_passes(n, origin)
+        out["Noise"] = np.sqrt(np.where(np.isfinite(variance), variance, 0.0)).astype(np.float32)
+        out["Debug Sample Count"] = n[..., None].astype(np.float32)
+        return out
+
+    def _data_passes(self, counts: np.ndarray, origin) -> dict[str, np.ndarray]:
+        """The first hits' passes, where the film gathered them (film/data_passes.py)."""
+        return {}
+
     def rgba(self) -> np.ndarray:
         """(H, W, 4) float32 combined pass (premultiplied alpha, as Blender's), row 0 at the bottom: what the
         render result takes."""
         total, _, n = self._sums()
-        out = (total / np.maximum(n, 1)).astype(np.float32)
+        # Straight into float32 (no float64 quotient to copy: the image of a large frame is read at every update).
+        out = np.empty(total.shape, np.float32)
+        np.divide(total, np.maximum(n, 1.0), out=out, casting="unsafe")
         if not self.transparent or not np.any(n):
             out[..., 3] = 1.0
         return out
 
 
 class Film(FilmEstimates):
-    def __init__(self, width: int, height: int, device: str, transparent: bool = False):
+    def __init__(self, width: int, height: int, device: str, transparent: bool = False, data_passes: bool = False):
         self.width = width
         self.height = height
         self.device = device
@@ -138,11 +159,20 @@ class Film(FilmEstimates):
         """The same arrays, in the struct the integrator takes."""
         self.arrays.sum, self.arrays.sum_sq, self.arrays.counts = self.sum, self.sum_sq, self.counts
         self.arrays.bad_samples, self.arrays.rays = self.bad_samples, self.rays
+        self.data_passes = DataPasses(width, height, device, data_passes)
+        self.arrays.passes = self.data_passes.arrays
 
     def _sums(self):
         shape = (self.height, self.width)
         return (self.sum.numpy().reshape(*shape, 4), self.sum_sq.numpy().reshape(*shape, 3),
                 self.counts.numpy().reshape(*shape, 1).astype(np.float64))
+
+    def _data_passes(self, counts: np.ndarray, origin) -> dict[str, np.ndarray]:
+        return self.data_passes.read(counts, origin) if self.data_passes.enabled else {}
+
+    def pixel_samples(self) -> np.ndarray:
+        """(H, W) samples taken in each pixel (read from the counts alone, not the whole film)."""
+        return self.counts.numpy().reshape(self.height, self.width).astype(np.int64)
 
     def num_bad_samples(self) -> int:
         return int(self.bad_samples.numpy()[0])

@@ -46,6 +46,11 @@ class Geometry:
     flat."""
     triangle_material: wp.array(dtype=wp.int32)
     point_cloud: PointSet
+    triangle_visibility: wp.array(dtype=wp.int32)
+    """Object visibility flags (scene.OBJECT_VISIBILITY) of each world-mesh triangle, each instance and each
+    point (geometry/visibility.py); one-element placeholders where every object is seen by every ray."""
+    instance_visibility: wp.array(dtype=wp.int32)
+    point_visibility: wp.array(dtype=wp.int32)
 
 
 @wp.struct

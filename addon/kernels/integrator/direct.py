@@ -15,7 +15,7 @@ import warp as wp
 
 from ..geometry.device_geometry import Geometry, InstanceSet
 from ..geometry.offset import offset_ray_origin
-from ..geometry.traversal import occluded
+from ..geometry.visibility import shadowed
 from ..lights.choice import LightSet
 from ..lights.emissive_triangles import TriangleLightSample, pdf_emissive_triangle
 from ..lights.environment import EnvironmentMap, sample_environment
@@ -49,7 +49,7 @@ def direct(radiance: wp.vec3, shadow_rays: int) -> Direct:
 @wp.func
 def direct_from_triangle(geo: Geometry, inst: InstanceSet, lights: LightSet, tri: int, ls: TriangleLightSample,
                          le: wp.vec3, pmf: float, p: wp.vec3, p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3,
-                         instanced: bool, wide: bool, points: bool) -> Direct:
+                         instanced: bool, wide: bool, points: bool, visibility: bool) -> Direct:
     """Reflected radiance at p from the point ``ls`` on emissive triangle ``tri`` (already picked with
     probability ``pmf``; sample_triangle_light), which emits ``le`` there, MIS-weighted against cosine
     sampling; f cos / pdf with f = albedo / π. The kernel samples the point and reads its emission, so that a
@@ -68,7 +68,7 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, lights: LightSet, tri
     light_pdf = pdf_emissive_triangle(pmf, lights.areas[tri], dist, cos_light)
     # Aim at the light point moved off the light towards us, and stop just before it.
     target = offset_ray_origin(ls.position, ls.error, wp.where(cos_light < 0.0, ls.normal, -ls.normal))
-    if occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points):
+    if shadowed(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points, visibility):
         return direct(wp.vec3(0.0), 1)
     w = power_heuristic(light_pdf, pdf_cosine_hemisphere(cos_surface))
     return direct((w * cos_surface * INV_PI / light_pdf) * wp.cw_mul(rho, le), 1)
@@ -77,7 +77,7 @@ def direct_from_triangle(geo: Geometry, inst: InstanceSet, lights: LightSet, tri
 @wp.func
 def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf: float, p: wp.vec3,
                       p_out: wp.vec3, n: wp.vec3, ns: wp.vec3, rho: wp.vec3, u1: float, u2: float,
-                      instanced: bool, wide: bool, points: bool) -> Direct:
+                      instanced: bool, wide: bool, points: bool, visibility: bool) -> Direct:
     """Reflected radiance at p from one sample of light object ``alight``, divided by the probability ``pmf``
     that it was chosen (1 when lights are split); MIS-weighted where BSDF rays can hit it."""
     als = sample_light(alight, p, u1, u2)
@@ -88,10 +88,10 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf
         return direct(wp.vec3(0.0), 0)
     blocked = bool(False)
     if alight.kind == SUN:
-        blocked = occluded(geo, inst, p_out, als.direction, 1.0e30, instanced, wide, points)
+        blocked = shadowed(geo, inst, p_out, als.direction, 1.0e30, instanced, wide, points, visibility)
     else:
         target = offset_ray_origin(als.position, als.error, als.normal)
-        blocked = occluded(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points)
+        blocked = shadowed(geo, inst, p_out, target - p_out, 1.0, instanced, wide, points, visibility)
     if blocked:
         return direct(wp.vec3(0.0), 1)
     weight = cos_surface * INV_PI / pmf
@@ -107,7 +107,7 @@ def direct_from_light(geo: Geometry, inst: InstanceSet, alight: LightObject, pmf
 @wp.func
 def direct_from_environment(geo: Geometry, inst: InstanceSet, env: EnvironmentMap, p_out: wp.vec3, n: wp.vec3,
                             ns: wp.vec3, rho: wp.vec3, u1: float, u2: float, instanced: bool, wide: bool,
-                            points: bool) -> Direct:
+                            points: bool, visibility: bool) -> Direct:
     """Reflected radiance from one direction of the environment drawn by its luminance
     (lights/environment.py), MIS-weighted against cosine sampling, which meets the environment too."""
     es = sample_environment(env, u1, u2)
@@ -116,7 +116,7 @@ def direct_from_environment(geo: Geometry, inst: InstanceSet, env: EnvironmentMa
     cos_surface = wp.dot(ns, es.direction)
     if cos_surface <= 0.0 or wp.dot(n, es.direction) <= 0.0:
         return direct(wp.vec3(0.0), 0)
-    if occluded(geo, inst, p_out, es.direction, 1.0e30, instanced, wide, points):
+    if shadowed(geo, inst, p_out, es.direction, 1.0e30, instanced, wide, points, visibility):
         return direct(wp.vec3(0.0), 1)
     w = power_heuristic(es.pdf, pdf_cosine_hemisphere(cos_surface))
     return direct((w * cos_surface * INV_PI / es.pdf) * wp.cw_mul(rho, es.radiance), 1)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.visibility import uses_visibility
 from ..lights.choice import splits_lights, uses_light_tree
 from ..lights.light_objects import hittable_with_extent, meetable_suns
 from ..options import DEFAULT_OPTIONS, RenderOptions
@@ -46,18 +47,27 @@ class Features:
     environment_nee: bool = False
     """Next-event estimation samples the environment by its luminance (options.LightOptions
     .sample_environment), besides cosine sampling."""
+    visibility: bool = False
+    """Some object is unseen by some kind of ray (Blender's Ray Visibility: geometry/visibility.py)."""
+    holdout: bool = False
+    """Some object is a holdout: camera rays that meet it leave the sample transparent and black."""
+    data_passes: bool = False
+    """The render asked for data passes (Depth, Normal, Position, Emission, the denoiser's albedo and normal:
+    film/data_passes.py): the camera ray's first hit is recorded. What the render wants, not the scene."""
     wide_bvh: bool = False
     """Meshes are traced through wide trees (geometry/bvh.py WideBvh) instead of binary ones: a choice per kind
     of device (options.BvhOptions.wide), not the scene's."""
 
 
 def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY", device: str = "cpu",
-                options: RenderOptions = DEFAULT_OPTIONS) -> Features:
-    """What ``scene`` needs of the integrator, sampled with ``pattern``, on ``device``, with ``options``."""
+                options: RenderOptions = DEFAULT_OPTIONS, data_passes: bool = False) -> Features:
+    """What ``scene`` needs of the integrator, sampled with ``pattern``, on ``device``, with ``options``, and
+    with the first hits' ``data_passes`` where the render asks for them."""
     if pattern not in PATTERNS:
         raise ValueError(f"sampling pattern {pattern!r}: expected one of {PATTERNS}")
     cam = scene.camera
     ortho = cam.projection == "ORTHO"
+    visibility, holdout = uses_visibility(scene)
     return Features(
         ortho=ortho,
         dof=(not ortho) and cam.aperture_radius > 0.0,
@@ -74,5 +84,8 @@ def features_of(scene: Scene, pattern: str = "SOBOL_BURLEY", device: str = "cpu"
         points=len(scene.points) > 0,
         environment=scene.environment.present,
         environment_nee=scene.environment.present and options.lights.sample_environment,
+        visibility=visibility,
+        holdout=holdout,
+        data_passes=data_passes,
         wide_bvh=options.bvh_for(device).wide,
     )

@@ -17,14 +17,18 @@ the options that change its code; each is compiled once and cached by Warp (on d
 
 from __future__ import annotations
 
+import threading
+
 import warp as wp
 
 from ..film.camera import CameraParams, generate_camera_ray
+from ..film.data_passes import FirstHit, add_miss, add_seen_light, add_surface, read_first_hit, write_first_hit
 from ..film.film import FilmArrays, add_sample, read_pixel, write_pixel
-from ..geometry.device_geometry import Geometry, InstanceSet
+from ..geometry.device_geometry import Geometry, InstanceSet, SurfaceHit
 from ..geometry.hits import hit_material, hit_position, hit_shading_normal
 from ..geometry.offset import offset_ray_origin
 from ..geometry.traversal import closest_hit
+from ..geometry.visibility import HOLDOUT, SEEN_BY_CAMERA, SEEN_BY_DIFFUSE, hit_visibility, visible_hit
 from ..lights.choice import LightSet, choose_light
 from ..lights.emissive_triangles import sample_triangle_light
 from ..lights.environment import EnvironmentMap, environment_radiance, pdf_environment
@@ -48,6 +52,9 @@ from .roulette import survival_probability
 CAMERA_BLOCK = wp.constant(0)
 
 _kernels: dict = {}
+_load_lock = threading.Lock()
+"""One kernel load at a time: a render may leave one compiling in a thread of its own when it is cancelled
+(engine/final_render.py), and the viewport loads in its worker."""
 
 
 def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions(),
@@ -74,6 +81,9 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
     # BSDF rays weigh hits by the light tree's pmf only where the tree picks every light (none are split).
     TREE_PMF = features.tree_lights and not features.split_lights
     WIDE = features.wide_bvh
+    PASSES = features.data_passes
+    VISIBILITY = features.visibility
+    HOLDOUTS = features.holdout
     RR_START = roulette.start_bounce
     RR_SQRT = roulette.sqrt_survival
     draw = pattern_block("RANDOM" if features.random_pattern else "SOBOL_BURLEY")
@@ -107,6 +117,9 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
         py = pixel // region[2] + region[1]
         sums = read_pixel(film, pixel)
         rays = int(0)
+        first = FirstHit()
+        if wp.static(PASSES):
+            first = read_first_hit(film.passes, pixel)
 
         pseed = pixel_seed(seed, pixel)
         for s in range(num_samples):
@@ -128,14 +141,31 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
             prev_ns = wp.vec3(0.0, 0.0, 1.0)
 
             for bounce in range(max_bounces + 1):
-                hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES), wp.static(WIDE),
-                                  wp.static(POINTS))
+                hit = SurfaceHit()
+                if wp.static(VISIBILITY):
+                    hit = visible_hit(geo, inst, origin, direction, t_max,
+                                      wp.where(bounce == 0, SEEN_BY_CAMERA, SEEN_BY_DIFFUSE), wp.static(INSTANCES),
+                                      wp.static(WIDE), wp.static(POINTS))
+                else:
+                    hit = closest_hit(geo, inst, origin, direction, t_max, wp.static(INSTANCES), wp.static(WIDE),
+                                      wp.static(POINTS))
                 rays += 1
+                if wp.static(HOLDOUTS):
+                    if bounce == 0 and hit.found:
+                        if (hit_visibility(geo, hit) & HOLDOUT) != 0:
+                            # A holdout seen by the camera: a transparent, black sample (as Cycles' holdout).
+                            radiance = wp.vec3(0.0)
+                            alpha = 0.0
+                            break
                 if wp.static(HIT_LIGHTS):
-                    radiance += wp.cw_mul(throughput, add_light_hits(lights, origin, direction, hit.t, bounce == 0,
-                                                                     bsdf_pdf, prev_p, prev_ns,
-                                                                     wp.static(TREE_PMF)))
+                    seen = add_light_hits(lights, origin, direction, hit.t, bounce == 0, bsdf_pdf, prev_p, prev_ns,
+                                          wp.static(TREE_PMF))
+                    radiance += wp.cw_mul(throughput, seen)
+                    if wp.static(PASSES):
+                        if bounce == 0:
+                            first = add_seen_light(first, seen, True)
                 if not hit.found:
+                    before_background = radiance
                     if wp.static(TRANSPARENT):
                         if bounce == 0:
                             # Transparent film: the world is hidden from camera rays (it still lights).
@@ -153,6 +183,10 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                     if wp.static(SUNS):
                         radiance += wp.cw_mul(throughput, add_sun_pickup(lights, direction, bounce == 0, bsdf_pdf,
                                                                          prev_p, prev_ns, wp.static(TREE_PMF)))
+                    if wp.static(PASSES):
+                        if bounce == 0:  # throughput is 1: what the camera sees of the background
+                            first = add_seen_light(first, radiance - before_background, False)
+                            first = add_miss(first, cam, direction, wp.static(ORTHO))
                     break
 
                 mat = hit_material(geo, inst, hit)
@@ -170,6 +204,14 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                     le = hit_emission(tex, inst, hit, mat, le)
                 radiance = emission_at_hit(le, lights, hit, cos_in, bounce, bsdf_pdf, prev_p, prev_ns, throughput,
                                            radiance, wp.static(TREE))
+
+                if wp.static(PASSES):
+                    if bounce == 0:
+                        rho0 = mats.albedo[mat]
+                        if wp.static(TEXTURES):
+                            rho0 = hit_albedo(tex, inst, hit, mat, rho0)
+                        first = add_seen_light(first, le, True)
+                        first = add_surface(first, sample_base[pixel] + s == 0, p, ns, rho0, cam, wp.static(ORTHO))
 
                 if bounce == max_bounces:
                     break
@@ -200,13 +242,14 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                         if wp.static(TEXTURES):  # emitters are never instanced (meshes.py flattens them)
                             le_light = emission_at(tex, tri_mat, le_light, tri, False, ls.b0, ls.b1)
                         d = direct_from_triangle(geo, inst, lights, tri, ls, le_light, choice.pmf, p, p_out, n, ns,
-                                                 rho, wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS))
+                                                 rho, wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS),
+                                                 wp.static(VISIBILITY))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                     elif entry >= 0 and wp.static(OBJECTS_IN_CHOICE):
                         d = direct_from_light(geo, inst, lights.lights[entry - lights.num_triangles], choice.pmf, p,
                                               p_out, n, ns, rho, u_nee[0], u_nee[1], wp.static(INSTANCES),
-                                              wp.static(WIDE), wp.static(POINTS))
+                                              wp.static(WIDE), wp.static(POINTS), wp.static(VISIBILITY))
                         radiance += wp.cw_mul(throughput, d.radiance)
                         rays += d.shadow_rays
                 if wp.static(SPLIT):
@@ -220,14 +263,15 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
                                 u_light = wp.static(draw)(sobol, index, pseed, SPLIT_LIGHT_BLOCKS + 16 * bounce + k)
                             d = direct_from_light(geo, inst, alight, alight.pmf, p, p_out, n, ns, rho, u_light[2],
                                                   u_light[3], wp.static(INSTANCES), wp.static(WIDE),
-                                                  wp.static(POINTS))
+                                                  wp.static(POINTS), wp.static(VISIBILITY))
                             radiance += wp.cw_mul(throughput, d.radiance)
                             rays += d.shadow_rays
 
                 if wp.static(ENV_NEE):
                     u_env = wp.static(draw)(sobol, index, pseed, ENVIRONMENT_BLOCKS + bounce)
                     d = direct_from_environment(geo, inst, env, p_out, n, ns, rho, u_env[0], u_env[1],
-                                                wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS))
+                                                wp.static(INSTANCES), wp.static(WIDE), wp.static(POINTS),
+                                                wp.static(VISIBILITY))
                     radiance += wp.cw_mul(throughput, d.radiance)
                     rays += d.shadow_rays
 
@@ -255,6 +299,8 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
             sums = add_sample(sums, radiance, alpha, film)
 
         write_pixel(film, pixel, sums, rays, num_samples)
+        if wp.static(PASSES):
+            write_first_hit(film.passes, pixel, first)
 
     on = "_".join(k for k, v in vars(features).items() if v) or "base"
     rr = f"rr{RR_START}{'sqrt' if RR_SQRT else 'm'}"
@@ -276,4 +322,5 @@ def load_kernels(device: str, features: Features | None = None, options: RenderO
     (seconds the first time, milliseconds after), before any thread launches it, so that none waits on
     another."""
     init_warp()
-    wp.load_module(device_kernel(features or Features(), device, options).module, device=device)
+    with _load_lock:
+        wp.load_module(device_kernel(features or Features(), device, options).module, device=device)

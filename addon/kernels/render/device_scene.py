@@ -13,6 +13,7 @@ from ..geometry.device_geometry import Geometry, InstanceSet
 from ..geometry.persistent import GeometryCache, geometry_key
 from ..geometry.points import upload_points
 from ..geometry.upload import upload_geometry
+from ..geometry.visibility import upload_visibility
 from ..integrator.features import Features
 from ..integrator.materials import Materials, upload_materials
 from ..integrator.textures import TextureSet, upload_textures
@@ -74,6 +75,7 @@ def upload_scene(scene: Scene, device: str, features: Features, options: RenderO
     geo.vertex_normals = meshes.vertex_normals
     geo.triangle_material = device_array(scene.triangle_material, wp.int32, device)
     geo.point_cloud, point_objects = upload_points(scene, device)
+    upload_visibility(geo, scene, device, features.visibility or features.holdout)
     lights = upload_lights(scene, emitters, features.tree_lights, device)
     return DeviceScene(
         device=device,

@@ -97,9 +97,11 @@ class MultiDeviceRenderer:
         self._next_sample = max(0, int(sample_offset))
         """The next sample index to hand out (a render farm's subset starts past 0)."""
 
-    def add_samples(self, count: int) -> None:
+    def add_samples(self, count: int, should_stop=None) -> bool:
+        """``count`` samples split between the devices by their measured speeds; each device's chunk runs to
+        its end (GPUs: a pass is short), so ``should_stop`` is not looked at, and True is returned."""
         if count <= 0:
-            return
+            return True
         measured = self.seconds_per_sample > 0
         weights = np.where(measured, 1.0 / np.where(measured, self.seconds_per_sample, 1.0), 1.0)
         if measured.any() and not measured.all():
@@ -118,6 +120,7 @@ class MultiDeviceRenderer:
                 old = self.seconds_per_sample[i]
                 self.seconds_per_sample[i] = rate if old == 0 else 0.5 * (old + rate)
         self._next_sample += count
+        return True
 
     def set_active(self, mask: np.ndarray) -> None:
         """Only the pixels where ``mask`` (H, W) is true take further samples, on every device."""

@@ -90,7 +90,9 @@ def render_progressive(
         if adaptive is not None:
             batch = min(batch, adaptive.samples_until_check(renderer.film.samples))
         t0 = clock()
-        renderer.add_samples(batch)
+        if not renderer.add_samples(batch, should_stop=should_stop):
+            stopped_by = "cancel"  # stopped in the middle of the pass: its later slices were left out
+            break
         dt = clock() - t0
         per_sample = dt / batch if per_sample is None else 0.5 * (per_sample + dt / batch)
         if adaptive is not None and adaptive.due(renderer.film.samples):

@@ -8,12 +8,14 @@ per repair, before anything is uploaded. Nothing here knows about BVHs, lights' 
 
 from .normals import split_corner_normals
 from .numpy_scene import (
+    ALL_VISIBLE,
     DEFAULT_ALBEDO,
     FACTOR_SOURCES,
     IMAGE_EXTENSION,
     IMAGE_INTERPOLATION,
     LIGHT_FLAGS,
     LIGHT_KINDS,
+    OBJECT_VISIBILITY,
     TEXTURE_CHANNELS,
     Camera,
     Environment,
@@ -26,6 +28,6 @@ from .numpy_scene import (
 )
 from .validate import sanitize_scene
 
-__all__ = ["DEFAULT_ALBEDO", "FACTOR_SOURCES", "IMAGE_EXTENSION", "IMAGE_INTERPOLATION", "LIGHT_FLAGS",
-           "LIGHT_KINDS", "TEXTURE_CHANNELS", "Camera", "Environment", "Film", "Instances", "Lights", "Points", "Scene",
-           "Textures", "sanitize_scene", "split_corner_normals"]
+__all__ = ["ALL_VISIBLE", "DEFAULT_ALBEDO", "FACTOR_SOURCES", "IMAGE_EXTENSION", "IMAGE_INTERPOLATION",
+           "LIGHT_FLAGS", "LIGHT_KINDS", "OBJECT_VISIBILITY", "TEXTURE_CHANNELS", "Camera", "Environment", "Film",
+           "Instances", "Lights", "Points", "Scene", "Textures", "sanitize_scene", "split_corner_normals"]

@@ -81,6 +81,11 @@ class Film:
 LIGHT_KINDS = {"POINT": 0, "SPOT": 1, "SUN": 2, "AREA_RECT": 3, "AREA_ELLIPSE": 4}
 LIGHT_FLAGS = {"VISIBLE_CAMERA": 1, "HITTABLE": 2, "VISIBLE_DIFFUSE": 4}
 """Bits of ``Lights.flags``: seen by camera rays; hit by BSDF rays and combined by MIS; lights diffuse surfaces."""
+OBJECT_VISIBILITY = {"CAMERA": 1, "DIFFUSE": 2, "SHADOW": 4, "HOLDOUT": 8}
+"""Bits of ``Scene.object_visibility``: camera rays, diffuse (bounce) rays and shadow rays meet the object; the
+object is a holdout (camera rays that meet it make the pixel transparent and black)."""
+ALL_VISIBLE = 7
+"""An object every kind of ray meets, not a holdout: Blender's defaults."""
 
 
 def _zeros(*shape, dtype=np.float32):
@@ -298,6 +303,9 @@ class Scene:
     triangle_object: np.ndarray | None = None
     """(T,) int32 index into ``object_names``, for messages that name the object at fault."""
     object_names: list[str] = field(default_factory=list)
+    object_visibility: np.ndarray | None = None
+    """(O,) int32 OBJECT_VISIBILITY flags of each object of ``object_names`` (Blender's Ray Visibility and
+    Holdout), or None: every object seen by every ray, none a holdout."""
     material_names: list[str] = field(default_factory=list)
 
     def __post_init__(self):
