@@ -112,3 +112,26 @@ def test_a_holdout_is_a_transparent_black_hole(device):
     centre, corner = rgba[5:7, 5:7], rgba[0:2, 0:2]
     assert np.all(centre == 0.0)
     assert np.allclose(corner, [0.25, 0.5, 1.0, 1.0])
+
+
+def test_instances_that_no_ray_sees_leave_the_scene_as_without_them(device):
+    # Nine instanced spheres on a floor under a lamp (test_kernels_instances' scene), their object seen by no
+    # kind of ray: the image of the floor and lamp alone, but for the restart offsets (as above).
+    from tests.test_kernels_instances import spheres_scene
+
+    scene = spheres_scene(instanced=True)
+    without = dataclasses.replace(scene, instances=dataclasses.replace(
+        scene.instances, instance_mesh=scene.instances.instance_mesh[:0],
+        instance_transform=scene.instances.instance_transform[:0],
+        instance_material_start=scene.instances.instance_material_start[:0],
+        instance_object=scene.instances.instance_object[:0]))
+    hidden = dataclasses.replace(
+        scene, instances=dataclasses.replace(scene.instances, instance_object=np.ones(9, np.int32)),
+        triangle_object=np.zeros(len(scene.triangles), np.int32), object_names=["floor and lamp", "spheres"],
+        object_visibility=np.array([ALL_VISIBLE, 0], np.int32))
+    assert features_of(hidden).visibility
+    with render(without, device, 8, max_bounces=3) as r:
+        expected = r.film.mean()
+    with render(hidden, device, 8, max_bounces=3) as r:
+        image = r.film.mean()
+    assert np.allclose(image, expected, rtol=2e-3, atol=1e-6), np.abs(image - expected).max()
