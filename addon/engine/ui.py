@@ -22,9 +22,11 @@ class EnginePanel:
     def poll(cls, context):
         return context.engine in cls.COMPAT_ENGINES
 
-    def split_layout(self):
-        """The panel's layout with labels left of their values, as Cycles' panels draw settings."""
+    def split_layout(self, decorate: bool = True):
+        """The panel's layout with labels left of their values, as Cycles' panels draw settings (``decorate``:
+        with the keyframe dots right of them, which Cycles leaves out of its passes and denoising panels)."""
         self.layout.use_property_split = True
+        self.layout.use_property_decorate = decorate
         return self.layout
 
 
@@ -297,8 +299,7 @@ class RENDER_PT_warptrace_passes_data(ViewLayerPanel, bpy.types.Panel):
     bl_parent_id = "RENDER_PT_warptrace_passes"
 
     def draw(self, context):
-        layout = self.split_layout()
-        layout.use_property_decorate = False
+        layout = self.split_layout(decorate=False)
         view_layer = context.view_layer
         ours = view_layer.warptrace
         col = layout.column(heading="Include", align=True)
@@ -317,8 +318,7 @@ class RENDER_PT_warptrace_passes_light(ViewLayerPanel, bpy.types.Panel):
     bl_parent_id = "RENDER_PT_warptrace_passes"
 
     def draw(self, context):
-        layout = self.split_layout()
-        layout.use_property_decorate = False
+        layout = self.split_layout(decorate=False)
         col = layout.column(heading="Other", align=True)
         col.prop(context.view_layer, "use_pass_emit", text="Emission")
 
@@ -336,8 +336,7 @@ class RENDER_PT_warptrace_sampling_render_denoise(WarptracePanel, bpy.types.Pane
 
     def draw(self, context):
         settings = context.scene.warptrace
-        layout = self.split_layout()
-        layout.use_property_decorate = False
+        layout = self.split_layout(decorate=False)
         col = layout.column()
         col.active = settings.use_denoising
         col.label(text="OpenImageDenoise")
