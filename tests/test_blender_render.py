@@ -326,14 +326,15 @@ signalled = []
 def interrupt():
     signalled.append(time.perf_counter())
     os.kill(os.getpid(), signal.SIGINT)
-started = []
-def start_timer(*args):
-    started.append(time.perf_counter())
+from addon.engine import final_render
+sampling = final_render.render_progressive
+def interrupt_while_sampling(*args, **kwargs):  # the signal DELAY s into sampling, whatever the set-up took
     threading.Timer(DELAY, interrupt).start()
+    return sampling(*args, **kwargs)
 if DELAY is None:  # a small render that compiles the kernels, if the cache is cold
     scene.render.resolution_percentage, scene.warptrace.samples = 5, 1
 else:
-    bpy.app.handlers.render_pre.append(start_timer)
+    final_render.render_progressive = interrupt_while_sampling
 bpy.ops.render.render()
 if signalled:
     print(f"CANCEL TOOK {time.perf_counter() - signalled[0]:.3f}")
@@ -350,7 +351,7 @@ def test_esc_while_a_large_frame_samples_acts_at_once(bpy_addon, tmp_path):
 
     from tests.conftest import CORNELL_BLEND, ROOT
 
-    for delay in (None, 4.0):  # the first compiles the kernels (if the cache is cold); the second samples
+    for delay in (None, 1.5):  # the first compiles the kernels (if the cache is cold); the second samples
         script = (CANCEL_WHILE_SAMPLING_LARGE.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
                   .replace("DELAY", repr(delay)))
         proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)

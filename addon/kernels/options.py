@@ -143,9 +143,9 @@ class InteractiveOptions:
 class RenderOptions:
     """Every tunable decision of a render (see the module's docstring)."""
 
-    cpu_slice_pixels: int = 1 << 16
+    cpu_slice_pixels: int = 1 << 15
     """On the CPU a pass is cut into row slices of at most this many pixels (and at least four per thread):
-    a stop is looked for between slices, so that Esc acts within one slice's time (about 0.1 s a sample on
+    a stop is looked for between slices, so that Esc acts within one slice's time (about 0.05 s a sample on
     a 2-core VM) whatever the resolution. Slicing changes no pixel's value (each pixel's samples are added in
     order by one thread)."""
 
