@@ -20,6 +20,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from .errors import ErrorLog
+from .render_engine import missing_warp_message
 from .ui import ENGINE_ID
 
 WARM_UP_PIXELS = 8
@@ -28,15 +29,9 @@ WARM_UP_PIXELS = 8
 START_DELAY = 1.0
 """Seconds after a file loads before its scene is exported for the compile."""
 
-_threads: list = []
-"""The compiles started in this session (the last one first to join, for tests and scripts)."""
-
-
 def compile_ahead(depsgraph) -> threading.Thread | None:
     """Start compiling the kernels that rendering ``depsgraph``'s scene will need; the thread, or None where
     the scene cannot be exported (its render will say why) or warp-lang is missing."""
-    from .render_engine import missing_warp_message
-
     if missing_warp_message() is not None:
         return None
     from ..kernels.render.renderer import Renderer
@@ -64,7 +59,6 @@ def compile_ahead(depsgraph) -> threading.Thread | None:
 
     thread = threading.Thread(target=compile_all, name="warptrace-compile-ahead", daemon=True)
     thread.start()
-    _threads.insert(0, thread)
     return thread
 
 

@@ -140,10 +140,6 @@ class DataPasses:
         a.denoising_depth = wp.zeros(n, dtype=float, device=device)
         a.emission = wp.zeros(n, dtype=wp.vec3, device=device)
 
-    def device_arrays(self) -> list:
-        a = self.arrays
-        return [a.depth, a.position, a.normal, a.albedo, a.denoising_normal, a.denoising_depth, a.emission]
-
     def read(self, counts: np.ndarray, origin=(0.0, 0.0, 0.0)) -> dict[str, np.ndarray]:
         """Blender's pass name -> (H, W, C) float32 (row 0 at the bottom), from the sums and each pixel's
         sample count ``counts`` (H, W); ``origin``: where the scene's coordinates start in Blender's world."""
