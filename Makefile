@@ -7,6 +7,7 @@
 #   make refs        re-render the Cycles references in blend_scenes/refs/ (minutes; fidelity-refs: those only)
 #   make scenes      rebuild the .blend files with Debian's blender 3.4 (files that every version opens)
 #   make bench       speed against error: warptrace, Cycles and Mitsuba 3 (benchmarks/results/)
+#   make kernels     the portable CPU kernels the package ships (a first render that compiles nothing)
 #   make extension   dist/: Blender 4.2+ extension zips (Linux, Windows, macOS; warp-lang bundled), legacy-zip
 
 SHELL := /bin/bash
@@ -83,15 +84,26 @@ fidelity-scenes: .venv/ready
 
 bench: .venv/bench-ready
 	.venv/bin/python blend_scenes/bench/build_bench_scenes.py
+	$(MAKE) kernels
 	.venv/bin/python benchmarks/bench.py $(BENCH_ARGS)
+
+# The portable CPU kernels the package ships (addon/kernels/portable.py), for the feature sets of the bench and
+# fidelity scenes; rebuilt when a kernel's source changes.
+PORTABLE := addon/kernels/portable/built
+$(PORTABLE): .venv/ready $(shell find addon/kernels -name '*.py') $(wildcard blend_scenes/*/*.blend)
+	.venv/bin/python tools/build_portable_kernels.py
+	touch $@
+
+.PHONY: kernels
+kernels: $(PORTABLE)
 
 # Install zips in dist/ (tools/build_extension.py): an extension per platform with warp-lang's wheel (downloaded
 # once into dist/wheels/), and the legacy add-on zip for Blender 3.4 to 4.1 (module warptrace).
 .PHONY: extension legacy-zip
-extension:
+extension: $(PORTABLE)
 	$(PY311) tools/build_extension.py
 
-legacy-zip:
+legacy-zip: $(PORTABLE)
 	$(PY311) tools/build_extension.py --legacy-only
 
 clean:

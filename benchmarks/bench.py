@@ -148,8 +148,9 @@ def scene_stats(name: str) -> dict:
     t = time.perf_counter()
     exported = export_scene(depsgraph, ErrorLog())
     export_s = time.perf_counter() - t
-    # Kernels first (compiled or loaded from the cache): their time is the first-pixel measurement's.
-    load_kernels("cpu", features_of(sanitize_scene(exported)[0]))
+    # Kernels first, the native build (compiled or loaded from the cache): their time is the first-pixel
+    # measurement's, and every timed render runs this machine's build, not the shipped portable one.
+    load_kernels("cpu", features_of(sanitize_scene(exported)[0]), portable=False)
     t = time.perf_counter()
     r = Renderer(exported, device="cpu", max_bounces=kernel_bounces(scene.warptrace))
     setup_s = time.perf_counter() - t
@@ -163,27 +164,34 @@ def scene_stats(name: str) -> dict:
         int(exported.instances.mesh_triangle_start[m + 1] - exported.instances.mesh_triangle_start[m])
         for m in exported.instances.instance_mesh))
     return {"export_s": export_s, "sanitize_bvh_upload_s": setup_s, "first_pass_1spp_s": first_pixel_s,
-            "first_pixel_cold_s": first[0], "first_pixel_warm_s": first[1],
+            "first_pixel_cold_s": first["cold"], "first_pixel_warm_s": first["warm"],
+            "first_pixel_cold_compile_s": first["cold_compile"], "first_pixel_cold_build": first["cold_build"],
             "triangles_stored": triangles, "triangles_drawn": drawn, "lights": len(exported.lights),
             "pixel_filter": f"{exported.film.filter_type} {exported.film.filter_width:g} px",
             "width": exported.width, "height": exported.height}
 
 
-def first_pixel_times(exported) -> tuple[float, float]:
-    """Seconds from creating the renderer to the first sample, in a fresh process, with an empty kernel cache
-    (cold: the integrator compiles) and then with that cache (warm)."""
+def first_pixel_times(exported) -> dict:
+    """Seconds from creating the renderer to the first sample, in a fresh process: with an empty kernel cache
+    ("cold": the package's portable kernels where it ships them for the scene, "cold_build" says which build
+    ran), then with that cache (warm: this machine's build, which the cold run compiled in the background),
+    and with another empty cache and no portable kernels ("cold_compile": Warp compiles before the first
+    sample)."""
     import subprocess
 
-    out = []
+    out = {}
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "scene.npz")
         exported.save_npz(path)
-        for _ in range(2):
+        for key, cache, extra in (("cold", "kernels", []), ("warm", "kernels", []),
+                                  ("cold_compile", "kernels_compiled", ["--no-portable"])):
             res = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "first_pixel.py"), path,
-                                  "--cache", os.path.join(tmp, "kernels")], capture_output=True, text=True)
+                                  "--cache", os.path.join(tmp, cache)] + extra, capture_output=True, text=True)
             line = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
-            out.append(json.loads(line[-1])["first_pixel_s"] if line else float("nan"))
-    return out[0], out[1]
+            run = json.loads(line[-1]) if line else {}
+            out[key] = run.get("first_pixel_s", float("nan"))
+            out[f"{key}_build"] = run.get("kernel_build")
+    return out
 
 
 class MitsubaLadder:
@@ -308,7 +316,7 @@ def summary(results: dict) -> str:
         lines.append(f"| {name} | {fmt(eff['warptrace'])} | {fmt(eff['cycles'])} | {fmt(eff['mitsuba'])} | "
                      f"{fmt(ratio['cycles'], '{:.2f}×')} | {fmt(ratio['mitsuba'], '{:.2f}×')} |")
     lines += ["", "| scene | triangles drawn | export s | BVH + upload s | first pixel cold / warm s | "
-              "M samples/s | M rays/s |", "| --- | --- | --- | --- | --- | --- | --- |"]
+              "cold, nothing shipped s | M samples/s | M rays/s |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name, entry in results["scenes"].items():
         st = entry["stats"]
         runs = [r for r in entry["runs"] if r["renderer"] == "warptrace" and r.get("variant") == "plain"
@@ -317,7 +325,10 @@ def summary(results: dict) -> str:
         sps = np.median([pixels * r["mean_pixel_spp"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
         rps = np.median([r["rays"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
         lines.append(f"| {name} | {st['triangles_drawn']:,} | {st['export_s']:.2f} | {st['sanitize_bvh_upload_s']:.2f} | "
-                     f"{fmt(st.get('first_pixel_cold_s'), '{:.1f}')} / {fmt(st.get('first_pixel_warm_s'), '{:.2f}')} | "
+                     f"{fmt(st.get('first_pixel_cold_s'), '{:.2f}')}"
+                     f"{' (portable)' if st.get('first_pixel_cold_build') == 'portable' else ''} / "
+                     f"{fmt(st.get('first_pixel_warm_s'), '{:.2f}')} | "
+                     f"{fmt(st.get('first_pixel_cold_compile_s'), '{:.1f}')} | "
                      f"{fmt(sps, '{:.2f}')} | {fmt(rps, '{:.1f}')} |")
     rows = [r for r in results.get("scaling_cpu", []) if "error" not in r]
     if rows:

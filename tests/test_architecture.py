@@ -16,8 +16,9 @@ from tests.conftest import ROOT
 KERNELS = os.path.join(ROOT, "addon", "kernels")
 DOMAINS = ("scene", "sampling", "geometry", "lights", "film", "integrator", "render")
 """The renderer's folders, bottom to top: each may import those before it, never one after it."""
-ROOT_MODULES = ("options", "runtime")
-"""Modules at the renderer's root that every domain may import; they import nothing of the renderer."""
+ROOT_MODULES = ("options", "portable", "runtime")
+"""Modules at the renderer's root that every domain may import; they import nothing of the domains (runtime
+imports portable, to seed Warp's kernel cache when it starts it)."""
 ALLOWED = {
     "addon": {"addon"},
     "support": {"addon", "support", "blend_scenes"},
@@ -81,7 +82,7 @@ def test_each_domain_imports_only_those_before_it():
         mine = domain(module)
         for dep in deps:
             theirs = domain(dep)
-            if mine in ROOT_MODULES and theirs is not None:
+            if mine in ROOT_MODULES and theirs is not None and theirs not in ROOT_MODULES:
                 wrong.append(f"{module} (a root module) imports {dep}")
             elif mine in order and theirs in order and order[theirs] > order[mine]:
                 wrong.append(f"{module} ({mine}) imports {dep} ({theirs}), a domain after it")

@@ -273,7 +273,8 @@ def test_esc_while_the_kernels_compile_acts_at_once(bpy_addon, tmp_path):
     from tests.conftest import CORNELL_BLEND, ROOT
 
     script = CANCEL_WHILE_COMPILING.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
-    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "cold_kernel_cache"))
+    # No portable kernels shipped (kernels/portable.py): the render compiles, as on a first start without them.
+    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "cold_kernel_cache"), WARPTRACE_PORTABLE_KERNELS="")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "SECOND RENDER RETURNED" in proc.stdout, log
@@ -308,7 +309,7 @@ def test_kernels_compiled_ahead_make_the_first_render_quick(bpy_addon, tmp_path)
     for ahead in (False, True):
         script = (COMPILED_AHEAD.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
                   .replace("AHEAD", repr(ahead)))
-        env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / f"cache_{ahead}"))
+        env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / f"cache_{ahead}"), WARPTRACE_PORTABLE_KERNELS="")
         proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
         log = proc.stdout + proc.stderr
         assert proc.returncode == 0 and "Traceback" not in log, log

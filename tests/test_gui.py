@@ -276,8 +276,10 @@ def viewport_run(tmp_path_factory):
                           "(run 'make .blender-py/ready')")
     tmp = tmp_path_factory.mktemp("viewport")
     out = str(tmp / "out")
-    # An empty kernel cache: the viewport compiles its kernels (seconds) while the test watches the UI.
-    env = dict(addon_environment(ROOT, str(tmp), pythonpath), WARP_CACHE_PATH=str(tmp / "kernels"))
+    # An empty kernel cache and no portable kernels (kernels/portable.py): the viewport compiles its kernels
+    # (seconds) while the test watches the UI.
+    env = dict(addon_environment(ROOT, str(tmp), pythonpath), WARP_CACHE_PATH=str(tmp / "kernels"),
+               WARPTRACE_PORTABLE_KERNELS="")
     results, log = run_scenario(blender, env, CORNELL_BLEND, VIEWPORT_SCENARIO % {"samples": VIEW_SAMPLES}, out,
                                 timeout=900)
     assert "error" not in results and "finished" in results, log[-6000:]

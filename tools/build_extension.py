@@ -50,7 +50,15 @@ WHEEL_PLATFORM_PATTERNS = {
 }
 """The wheel platform tags that run on each Blender platform (PEP 425 names; universal2 holds arm64 too)."""
 
-SKIPPED = ("__pycache__", "*.pyc", "*.pyo", ".*")
+PORTABLE_TARGETS = {
+    "linux-x64": "-Linux-x86_64-",
+    "windows-x64": "-Windows-",
+    "macos-arm64": "-Darwin-arm64-",
+}
+"""What names the shipped portable kernels' folders (kernels/portable/<Warp's CPU cache key>/, built by
+tools/build_portable_kernels.py on a machine of the platform) that run on each Blender platform."""
+
+SKIPPED = ("__pycache__", "*.pyc", "*.pyo", ".*", "built")
 
 
 class BuildError(RuntimeError):
@@ -111,16 +119,19 @@ def fetch_wheel(requirement: str, platform: str, wheel_dir: str) -> str:
     return wheel
 
 
-def addon_files() -> list[tuple[str, str]]:
+def addon_files(platform: str | None = None) -> list[tuple[str, str]]:
     """(absolute path, path relative to addon/ with '/') of every file of the add-on, less caches and hidden
-    files, in a stable order."""
+    files, in a stable order; with ``platform``, only the portable kernels that run there."""
     files = []
     for folder, dirs, names in os.walk(ADDON):
         dirs[:] = sorted(d for d in dirs if not any(fnmatch.fnmatch(d, p) for p in SKIPPED))
         for name in sorted(names):
             if not any(fnmatch.fnmatch(name, p) for p in SKIPPED):
                 path = os.path.join(folder, name)
-                files.append((path, os.path.relpath(path, ADDON).replace(os.sep, "/")))
+                rel = os.path.relpath(path, ADDON).replace(os.sep, "/")
+                if platform is None or not rel.startswith("kernels/portable/") or \
+                        PORTABLE_TARGETS[platform] in rel.split("/")[2]:
+                    files.append((path, rel))
     return files
 
 
@@ -156,7 +167,7 @@ def build_extension(platform: str, out_dir: str, wheel_dir: str) -> str:
     path = os.path.join(out_dir, name)
     os.makedirs(out_dir, exist_ok=True)
     with zipfile.ZipFile(path + ".part", "w") as zf:
-        for file, rel in addon_files():
+        for file, rel in addon_files(platform):
             if rel == MANIFEST:
                 _write(zf, rel, data=platform_manifest(source, platform, wheel_name))
             else:

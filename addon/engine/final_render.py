@@ -251,7 +251,9 @@ def _render_passes(engine, renderer, settings, device_name, first_sample: int, s
         engine.update_progress(progress.fraction)
         # Blender shows its own Time; Cycles adds Remaining and its memory (update_memory_stats, in MiB).
         engine.update_memory_stats(memory_used=memory, memory_peak=memory)
-        engine.update_stats("", stats_line(progress, samples, device_name, warnings))
+        build = " | Portable kernels (compiling this CPU's)" \
+            if getattr(renderer, "kernel_build", "native") == "portable" else ""
+        engine.update_stats("", stats_line(progress, samples, device_name + build, warnings))
 
     try:
         outcome = render_progressive(

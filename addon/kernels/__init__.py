@@ -6,9 +6,9 @@
     image = renderer.film.rgba()
 
 The folders are the domains, each importing only those before it in this order (docs/architecture.md;
-tests/test_architecture.py checks it): scene, sampling, geometry, lights, film, integrator, render. Two
-modules at the root serve all of them: options.py (every tunable decision, one RenderOptions) and runtime.py
-(Warp set up once, CPU threads, device arrays).
+tests/test_architecture.py checks it): scene, sampling, geometry, lights, film, integrator, render. Three
+modules at the root serve all of them: options.py (every tunable decision, one RenderOptions), runtime.py
+(Warp set up once, CPU threads, device arrays) and portable.py (the CPU kernels shipped compiled).
 """
 
 import warp as _wp

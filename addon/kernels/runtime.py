@@ -10,6 +10,8 @@ import tempfile
 import numpy as np
 import warp as wp
 
+from .portable import SHIPPED_ROOT, seed_kernel_cache
+
 _initialized = False
 
 
@@ -18,7 +20,7 @@ NO_CUDA_DRIVER = "Could not find or load the NVIDIA CUDA driver"
 warptrace renders on the CPU as it should: dropped, every other line of the start kept."""
 
 
-def init_warp(kernel_cache_dir: str | None = None) -> None:
+def init_warp(kernel_cache_dir: str | None = None, portable_root: str | None = None) -> None:
     """Initialize Warp once, quietly (Blender's console is no place for Warp's banner, nor for its notice that a
     CPU-only machine has no CUDA driver).
 
@@ -26,13 +28,21 @@ def init_warp(kernel_cache_dir: str | None = None) -> None:
     Blender the engine passes Blender's user folder for warptrace); Warp adds its version below it. It takes
     effect on the first initialization only (Warp reads ``warp.config.kernel_cache_dir`` when it starts), and
     never over the user's own choice: ``WARP_CACHE_PATH`` in the environment, or a ``kernel_cache_dir`` already
-    set in Warp's config. Without any of them Warp uses its default, the system's user cache folder."""
+    set in Warp's config. Without any of them Warp uses its default, the system's user cache folder.
+
+    ``portable_root``: where the portable kernels that go into that cache are shipped (kernels/portable.py): by
+    default ``WARPTRACE_PORTABLE_KERNELS`` from the environment where it is set (empty: none, so that a first
+    render compiles, as Warp alone would), else the package's own folder."""
     global _initialized
     if not _initialized:
         if kernel_cache_dir and "WARP_CACHE_PATH" not in os.environ and wp.config.kernel_cache_dir is None:
             wp.config.kernel_cache_dir = kernel_cache_dir
         wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
         without_line(NO_CUDA_DRIVER, wp.init)
+        if portable_root is None:
+            portable_root = os.environ.get("WARPTRACE_PORTABLE_KERNELS", SHIPPED_ROOT)
+        if portable_root:
+            seed_kernel_cache(portable_root)
         _initialized = True
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from ..portable import portable_kernel
 from ..runtime import cpu_threads, init_warp
 
 NODE = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
@@ -61,7 +62,7 @@ def root_leaf(lower: np.ndarray, upper: np.ndarray, first: int, count: int, leaf
     return FlatBvh(nodes, children, leaf_triangles.astype(np.int32), 0)
 
 
-@wp.kernel(enable_backward=False)
+@portable_kernel
 def gather_leaf_points(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
                        leaf_triangles: wp.array(dtype=wp.int32), first: int, out: wp.array(dtype=wp.vec3)):
     k = first + wp.tid()
@@ -139,7 +140,7 @@ class WideBvh:
     """Wide nodes on the longest path from the root."""
 
 
-@wp.kernel(enable_backward=False)
+@portable_kernel
 def collapse_kernel(nodes: wp.array(dtype=NODE), kids: wp.array(dtype=wp.vec4i), wide: wp.array(dtype=wp.int32),
                     index: wp.array(dtype=wp.int32), out_nodes: wp.array(dtype=NODE4),
                     out_children: wp.array(dtype=CHILDREN4)):

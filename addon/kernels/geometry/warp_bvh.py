@@ -19,6 +19,7 @@ import ctypes
 import numpy as np
 import warp as wp
 
+from ..portable import portable_kernel
 from .bvh import STACK_SIZE, FlatBvh, TreeTooDeep, root_leaf
 
 LAYOUT_ERROR = "Warp's BVH is not in the layout warptrace reads (warp-lang 1.19.0 is the one it pins)"
@@ -47,7 +48,7 @@ def _read(ptr: int, dtype, count: int, device: str) -> np.ndarray:
     return (raw.numpy().copy() if raw.device.is_cpu else raw.numpy()).view(dtype)
 
 
-@wp.kernel(enable_backward=False)
+@portable_kernel
 def triangle_boxes(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.int32),
                    lowers: wp.array(dtype=wp.vec3), uppers: wp.array(dtype=wp.vec3)):
     i = wp.tid()

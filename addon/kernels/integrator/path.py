@@ -18,6 +18,7 @@ the options that change its code; each is compiled once and cached by Warp (on d
 from __future__ import annotations
 
 import threading
+from concurrent.futures import Future
 
 import warp as wp
 
@@ -33,7 +34,8 @@ from ..lights.choice import LightSet, choose_light
 from ..lights.emissive_triangles import sample_triangle_light
 from ..lights.environment import EnvironmentMap, environment_radiance, pdf_environment
 from ..sampling.mis import power_heuristic
-from ..options import DEFAULT_CUDA_LAUNCH, DEFAULT_OPTIONS, CudaLaunch, RenderOptions, RouletteOptions
+from ..options import DEFAULT_CUDA_LAUNCH, DEFAULT_OPTIONS, CudaLaunch, RenderOptions, RouletteOptions, is_cuda
+from ..portable import is_compiled, make_portable
 from ..runtime import init_warp
 from ..sampling.patterns import pattern_block, pixel_seed
 from ..sampling.samplers import basis_to_world, pdf_cosine_hemisphere, sample_cosine_hemisphere
@@ -58,10 +60,11 @@ _load_lock = threading.Lock()
 
 
 def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions(),
-                 launch: CudaLaunch = DEFAULT_CUDA_LAUNCH):
+                 launch: CudaLaunch = DEFAULT_CUDA_LAUNCH, portable: bool = False):
     """The integrator kernel specialised for ``features``, with Russian roulette's rule ``roulette``, launched
-    as ``launch`` on a GPU (built once per combination; ``launch`` changes nothing on the CPU)."""
-    key = (features, roulette, launch)
+    as ``launch`` on a GPU (built once per combination; ``launch`` changes nothing on the CPU); ``portable``:
+    compiled for the generic CPU target instead of this machine's (kernels/portable.py), the same code."""
+    key = (features, roulette, launch, portable)
     if key in _kernels:
         return _kernels[key]
     ORTHO = features.ortho
@@ -304,23 +307,72 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
 
     on = "_".join(k for k, v in vars(features).items() if v) or "base"
     rr = f"rr{RR_START}{'sqrt' if RR_SQRT else 'm'}"
-    name = f"trace_paths_{on}_{rr}"
+    name = f"trace_paths_{on}_{rr}{'_portable' if portable else ''}"
     # No backward pass: nothing differentiates the renderer, and it halves the compile time.
     kernel = wp.kernel(trace_paths, name=name, enable_backward=False, module="unique",
                        launch_bounds=launch.launch_bounds)
+    if portable:
+        make_portable(kernel.module)
     _kernels[key] = kernel
     return kernel
 
 
-def device_kernel(features: Features, device: str, options: RenderOptions = DEFAULT_OPTIONS):
-    """The integrator kernel that renders ``features`` on ``device`` with ``options``."""
-    return trace_kernel(features, options.roulette, options.launch_for(device))
+def device_kernel(features: Features, device: str, options: RenderOptions = DEFAULT_OPTIONS,
+                  portable: bool = False):
+    """The integrator kernel that renders ``features`` on ``device`` with ``options`` (``portable``: its build
+    for the generic CPU target)."""
+    return trace_kernel(features, options.roulette, options.launch_for(device), portable)
 
 
-def load_kernels(device: str, features: Features | None = None, options: RenderOptions = DEFAULT_OPTIONS) -> None:
+def starts_portable(features: Features, device: str, options: RenderOptions = DEFAULT_OPTIONS) -> bool:
+    """Whether a render of ``features`` on ``device`` starts with the portable integrator (kernels/portable.py):
+    on the CPU, with ``options.portable_kernels``, where the native build is not compiled yet and the portable
+    one is (shipped in the package)."""
+    if is_cuda(device) or not options.portable_kernels:
+        return False
+    if is_compiled(device_kernel(features, device, options).module):
+        return False
+    return is_compiled(device_kernel(features, device, options, portable=True).module)
+
+
+def load_kernels(device: str, features: Features | None = None, options: RenderOptions = DEFAULT_OPTIONS,
+                 portable: bool | None = None) -> bool:
     """Compile the integrator for ``device``, ``features`` and ``options``, or load it from Warp's kernel cache
     (seconds the first time, milliseconds after), before any thread launches it, so that none waits on
-    another."""
+    another. ``portable``: that build; None: the one a render starts with (:func:`starts_portable`). Whether
+    the build loaded is the portable one."""
     init_warp()
+    features = features or Features()
+    if portable is None:
+        portable = starts_portable(features, device, options)
     with _load_lock:
-        wp.load_module(device_kernel(features or Features(), device, options).module, device=device)
+        wp.load_module(device_kernel(features, device, options, portable).module, device=device)
+    return portable
+
+
+_background: dict[str, Future] = {}
+_background_lock = threading.Lock()
+
+
+def load_kernels_in_background(device: str, features: Features, options: RenderOptions = DEFAULT_OPTIONS) -> Future:
+    """:func:`load_kernels` in a thread of its own: a future that is done (its result None, or the compile's
+    exception) once the kernel is ready. One thread per kernel, however many renders ask; a daemon, so that a
+    process that ends does not wait for it (Warp moves a compiled module into its cache whole, so a compile
+    cut short leaves nothing behind)."""
+    name = device_kernel(features, device, options).module.name
+    with _background_lock:
+        future = _background.get(name)
+        if future is not None and not (future.done() and future.exception() is not None):
+            return future
+        future = Future()
+        _background[name] = future
+
+    def load():
+        try:
+            load_kernels(device, features, options, portable=False)
+            future.set_result(None)
+        except BaseException as e:  # handed to whoever waits on the future
+            future.set_exception(e)
+
+    threading.Thread(target=load, name="warptrace-native-compile", daemon=True).start()
+    return future

@@ -19,7 +19,7 @@ from ..film.camera import camera_params
 from ..film.film import Film
 from ..geometry.persistent import GeometryCache
 from ..integrator.features import features_of
-from ..integrator.path import device_kernel, load_kernels
+from ..integrator.path import device_kernel, load_kernels, load_kernels_in_background
 from ..options import DEFAULT_OPTIONS, RenderOptions
 from ..runtime import cpu_threads, device_bytes, init_warp
 from ..sampling.sobol import sobol_table_array
@@ -55,7 +55,12 @@ class Renderer:
         self.features = features_of(self.scene, pattern, device, options, data_passes)
         self.cuda_launch = options.launch_for(device)
         """The launch the kernel is built for (on a CPU the default, whatever the options say)."""
-        self.kernel = device_kernel(self.features, device, options)
+        portable = load_kernels(device, self.features, options)
+        self.kernel = device_kernel(self.features, device, options, portable)
+        self._native_kernel = device_kernel(self.features, device, options)
+        self.native_compile = None
+        """While the render runs the portable integrator (integrator.path.starts_portable): the future of the
+        native one's compile in the background, which :meth:`add_samples` switches to once it is done."""
         self.dscene = upload_scene(self.scene, device, self.features, options, cache=geometry_cache)
         self.reused_geometry = self.dscene.reused_geometry
         """Whether the meshes and their BVHs came from ``geometry_cache`` (Persistent Data)."""
@@ -78,7 +83,22 @@ class Renderer:
         self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
         self._zero_base = None  # made on the first chunk with explicit sample indices (multi-device)
-        load_kernels(device, self.features, options)
+        if portable:  # started once the scene is up, so as not to delay the first pixel
+            self.native_compile = load_kernels_in_background(device, self.features, options)
+
+    @property
+    def kernel_build(self) -> str:
+        """Which build of the integrator the next pass runs: "native" (compiled on this machine) or "portable"
+        (the package's, while the native one compiles)."""
+        return "native" if self.kernel is self._native_kernel else "portable"
+
+    def _switch_to_native(self) -> None:
+        """The native integrator from the next pass on, once its compile in the background is done (a compile
+        that failed leaves the render on the portable build, which renders the same image)."""
+        if self.native_compile is not None and self.native_compile.done():
+            if self.native_compile.exception() is None:
+                self.kernel = self._native_kernel
+            self.native_compile = None
 
     def set_active(self, mask: np.ndarray) -> None:
         """Only the pixels where ``mask`` (H, W, row 0 at the bottom) is true take further samples."""
@@ -141,6 +161,7 @@ class Renderer:
         its own pixel's count, so the image stays right). True: every active pixel took the samples."""
         if count <= 0:
             return True
+        self._switch_to_native()
         if first is None:
             base, first = self.film.counts, self.sample_offset
         else:

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 import warp as wp
 
+from ..portable import portable_kernel
 from ..runtime import init_warp
 from .numpy_scene import FACTOR_SOURCES, LIGHT_KINDS, Instances, Lights, Points, Scene, Textures
 
@@ -26,7 +27,7 @@ MISSING_VERTEX, NON_FINITE, USABLE, UNSURE = 0, 1, 2, 3
 (a normal float32 can compute, decided in float32 alone); or to be decided by :func:`usable_in_part`."""
 
 
-@wp.kernel(enable_backward=False)
+@portable_kernel
 def classify_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array(dtype=wp.int32),
                     out: wp.array(dtype=wp.int32)):
     i = wp.tid()

@@ -1,0 +1,78 @@
+"""The portable CPU kernels (kernels/portable.py): shipped in the package, a render with a cold kernel cache
+starts with them at once, compiles the native build meanwhile and switches to it; both builds render the same
+bits."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from addon.kernels import Renderer, RenderOptions
+from addon.kernels.integrator.path import device_kernel
+from addon.kernels.portable import SETUP_KERNELS, ship_module
+from support.analytic_scenes import plane_under_point_lights
+from tests.conftest import ROOT
+
+SAMPLES = 4
+
+# In a fresh process with an empty kernel cache and only the shipped folder TMP/shipped: the render's first
+# passes, the compile in the background waited for, then further passes.
+COLD_START = """
+import json, os, sys
+sys.path.insert(0, {root!r})
+import numpy as np
+import warp as wp
+from addon.kernels.runtime import init_warp
+from addon.kernels.portable import is_compiled
+from addon.kernels import Renderer
+from addon.kernels.integrator.path import device_kernel
+from support.analytic_scenes import plane_under_point_lights
+init_warp(kernel_cache_dir={cache!r}, portable_root={shipped!r})
+seeded = sorted(os.listdir(wp.config.kernel_cache_dir))
+r = Renderer(plane_under_point_lights(2)[0], device="cpu")
+out = {{"seeded": seeded, "first_build": r.kernel_build,
+       "native_compiled_at_start": is_compiled(device_kernel(r.features, "cpu").module)}}
+r.add_samples({samples})
+r.native_compile.result()
+r.add_samples({samples})
+out["last_build"] = r.kernel_build
+np.save({image!r}, r.film.rgba())
+print(json.dumps(out))
+"""
+
+
+def native_image(samples: int) -> np.ndarray:
+    with Renderer(plane_under_point_lights(2)[0], device="cpu", options=RenderOptions(portable_kernels=False)) as r:
+        assert r.kernel_build == "native"
+        r.add_samples(samples)
+        return r.film.rgba()
+
+
+def test_a_cold_start_renders_with_the_shipped_kernels_then_the_native_ones_the_same_bits(tmp_path):
+    shipped = str(tmp_path / "shipped")
+    with Renderer(plane_under_point_lights(2)[0], device="cpu") as r:  # its feature set
+        features = r.features
+    folders = [os.path.basename(ship_module(m, shipped))
+               for m in [k.module for k in SETUP_KERNELS] + [device_kernel(features, "cpu", portable=True).module]]
+    script = COLD_START.format(root=ROOT, cache=str(tmp_path / "cache"),
+                               shipped=shipped, samples=SAMPLES, image=str(tmp_path / "image.npy"))
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    # Every shipped module went into the empty cache; the first passes ran the portable integrator, before the
+    # native one was compiled (its compile takes seconds, the render's set-up milliseconds).
+    assert out["seeded"] == sorted(folders)
+    assert out["first_build"] == "portable" and not out["native_compiled_at_start"]
+    assert out["last_build"] == "native"
+    # The two builds compute the same floats (as on every bench scene: experiments/portable_speed.py), so an
+    # image whose samples came from both equals the native build's to the bit: a render stays deterministic.
+    assert np.array_equal(np.load(tmp_path / "image.npy"), native_image(2 * SAMPLES))
+
+
+def test_without_portable_kernels_the_render_waits_for_the_native_build():
+    with Renderer(plane_under_point_lights(2)[0], device="cpu", options=RenderOptions(portable_kernels=False)) as r:
+        assert r.kernel_build == "native" and r.native_compile is None
