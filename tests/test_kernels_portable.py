@@ -73,6 +73,37 @@ def test_a_cold_start_renders_with_the_shipped_kernels_then_the_native_ones_the_
     assert np.array_equal(np.load(tmp_path / "image.npy"), native_image(2 * SAMPLES))
 
 
+DAMAGED = """
+import json, sys
+sys.path.insert(0, {root!r})
+from addon.kernels.runtime import init_warp
+from addon.kernels import Renderer
+from support.analytic_scenes import plane_under_point_lights
+init_warp(kernel_cache_dir={cache!r}, portable_root={shipped!r})
+with Renderer(plane_under_point_lights(2)[0], device="cpu") as r:
+    r.add_samples(2)
+    print(json.dumps({{"build": r.kernel_build, "mean": float(r.film.rgba()[..., :3].mean())}}))
+"""
+
+
+def test_a_shipped_integrator_that_cannot_load_falls_back_to_compiling_the_native_one(tmp_path):
+    shipped = str(tmp_path / "shipped")
+    with Renderer(plane_under_point_lights(2)[0], device="cpu") as r:
+        features = r.features
+    for module in [k.module for k in SETUP_KERNELS]:
+        ship_module(module, shipped)
+    folder = ship_module(device_kernel(features, "cpu", portable=True).module, shipped)
+    for name in os.listdir(folder):
+        if name.endswith(".o"):  # a damaged object: what a truncated download would leave
+            with open(os.path.join(folder, name), "wb") as f:
+                f.write(b"not an object file")
+    script = DAMAGED.format(root=ROOT, cache=str(tmp_path / "cache"), shipped=shipped)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    assert out["build"] == "native" and out["mean"] > 0
+
+
 def test_without_portable_kernels_the_render_waits_for_the_native_build():
     with Renderer(plane_under_point_lights(2)[0], device="cpu", options=RenderOptions(portable_kernels=False)) as r:
         assert r.kernel_build == "native" and r.native_compile is None

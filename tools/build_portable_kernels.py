@@ -24,15 +24,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 import bpy  # noqa: E402
-import warp as wp  # noqa: E402
 
 import addon  # noqa: E402
-
-
-def default_scenes() -> list[str]:
-    scenes = sorted(glob.glob(os.path.join(ROOT, "blend_scenes", "bench", "*.blend")))
-    scenes += sorted(glob.glob(os.path.join(ROOT, "blend_scenes", "fidelity", "*.blend")))
-    return scenes + [os.path.join(ROOT, "blend_scenes", "cornell_box.blend")]
+from blend_scenes import scenes_to_render  # noqa: E402
 
 
 def scene_features(path: str) -> set:
@@ -64,15 +58,14 @@ def main(argv=None) -> None:
     from addon.kernels.runtime import init_warp
     from addon.kernels.scene import validate  # noqa: F401
 
-    # A kernel cache of its own, so that every module is compiled here (whatever the user's cache holds).
+    # A kernel cache of its own, not seeded with an earlier build, so that every module is compiled here.
     cache = tempfile.mkdtemp(prefix="warptrace-portable-")
-    wp.config.kernel_cache_dir = cache
-    init_warp()
+    init_warp(kernel_cache_dir=cache, portable_root="")
     root = args.root or portable.SHIPPED_ROOT
     feature_sets: set = set()
     from addon.engine.errors import ExportError
 
-    for path in args.blends or default_scenes():
+    for path in args.blends or scenes_to_render():
         try:
             feature_sets |= scene_features(os.path.abspath(path))
         except ExportError as e:  # a library of node groups, not a scene to render

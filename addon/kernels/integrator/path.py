@@ -343,11 +343,19 @@ def load_kernels(device: str, features: Features | None = None, options: RenderO
     the build loaded is the portable one."""
     init_warp()
     features = features or Features()
-    if portable is None:
-        portable = starts_portable(features, device, options)
+    chosen = portable
+    if chosen is None:
+        chosen = starts_portable(features, device, options)
     with _load_lock:
-        wp.load_module(device_kernel(features, device, options, portable).module, device=device)
-    return portable
+        try:
+            wp.load_module(device_kernel(features, device, options, chosen).module, device=device)
+        except Exception:
+            if portable is not None or not chosen:
+                raise
+            # A shipped object this process cannot load (a damaged or foreign file): the native build, compiled.
+            chosen = False
+            wp.load_module(device_kernel(features, device, options).module, device=device)
+    return chosen
 
 
 _background: dict[str, Future] = {}

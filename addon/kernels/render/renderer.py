@@ -61,6 +61,9 @@ class Renderer:
         self.native_compile = None
         """While the render runs the portable integrator (integrator.path.starts_portable): the future of the
         native one's compile in the background, which :meth:`add_samples` switches to once it is done."""
+        self._compile_native_after_pass = portable
+        """The native compile starts once the first pass is on the film: its code generation holds the GIL for
+        a second or more, which would delay the first pixel (the render's own work releases it)."""
         self.dscene = upload_scene(self.scene, device, self.features, options, cache=geometry_cache)
         self.reused_geometry = self.dscene.reused_geometry
         """Whether the meshes and their BVHs came from ``geometry_cache`` (Persistent Data)."""
@@ -83,8 +86,6 @@ class Renderer:
         self.set_active(self.active_mask)
         self._sobol = sobol_table_array(device)
         self._zero_base = None  # made on the first chunk with explicit sample indices (multi-device)
-        if portable:  # started once the scene is up, so as not to delay the first pixel
-            self.native_compile = load_kernels_in_background(device, self.features, options)
 
     @property
     def kernel_build(self) -> str:
@@ -173,6 +174,9 @@ class Renderer:
             return True
         complete = self._launch_slices(base, first, count, should_stop)
         wp.synchronize_device(self.device)
+        if self._compile_native_after_pass:
+            self._compile_native_after_pass = False
+            self.native_compile = load_kernels_in_background(self.device, self.features, self.options)
         if complete:
             self.film.samples += count
         return complete
