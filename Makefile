@@ -1,6 +1,7 @@
 # warptrace: `make render` and `make test` do all the set-up they need.
 #   make render      .venv (bpy 5.3, Python 3.13), then render blend_scenes/cornell_box.blend to out/
-#   make test        the test suite in .venv; the command-line test uses Debian's blender where installed
+#   make test        the test suite in .venv (with the package's portable kernels built, as it ships); the
+#                    command-line test uses Debian's blender where installed
 #   make test-slow   the long cases (marked slow: 8K renders)
 #   make test-bpy50  the same suite with bpy 5.0.1 on Python 3.11 (.venv-bpy50)
 #   make test-gui    Blender's window under Xvfb only (tests/test_gui.py: panels, Rendered viewport, previews)
@@ -15,6 +16,7 @@ PY313 ?= $(firstword $(wildcard $(shell pyenv root 2>/dev/null)/versions/3.13*/b
 PY311 ?= $(firstword $(shell command -v python3.11) $(shell command -v python3))
 BLENDER ?= $(shell command -v blender)
 PYTEST_ARGS ?=
+PORTABLE := addon/kernels/portable/built
 
 .PHONY: render test test-slow test-bpy50 refs fidelity-refs fidelity-scenes scenes bench clean
 
@@ -40,18 +42,18 @@ BLENDER_PY := $(if $(BLENDER),.blender-py/ready)
 render: .venv/ready
 	.venv/bin/python tools/render_blend.py blend_scenes/cornell_box.blend out/cornell_box
 
-test: .venv/ready $(BLENDER_PY)
+test: .venv/ready $(BLENDER_PY) $(PORTABLE)
 	.venv/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
 
-test-slow: .venv/ready $(BLENDER_PY)
+test-slow: .venv/ready $(BLENDER_PY) $(PORTABLE)
 	.venv/bin/python -m pytest tests -m slow $(PYTEST_ARGS)
 
-test-bpy50: .venv-bpy50/ready $(BLENDER_PY)
+test-bpy50: .venv-bpy50/ready $(BLENDER_PY) $(PORTABLE)
 	.venv-bpy50/bin/python -m pytest tests -m "not slow" $(PYTEST_ARGS)
 
 # Also part of `make test`, which .ci/run runs (with WARPTRACE_REQUIRE_CLI=1: a missing blender or xvfb fails).
 .PHONY: test-gui
-test-gui: .venv/ready $(BLENDER_PY)
+test-gui: .venv/ready $(BLENDER_PY) $(PORTABLE)
 	.venv/bin/python -m pytest tests/test_gui.py $(PYTEST_ARGS)
 
 FIDELITY := $(filter-out library_nodes,$(basename $(notdir $(wildcard blend_scenes/fidelity/*.blend))))
@@ -89,8 +91,7 @@ bench: .venv/bench-ready
 
 # The portable CPU kernels the package ships (addon/kernels/portable.py), for the feature sets of the bench and
 # fidelity scenes; rebuilt when a kernel's source changes.
-PORTABLE := addon/kernels/portable/built
-$(PORTABLE): .venv/ready $(shell find addon/kernels -name '*.py') $(wildcard blend_scenes/*/*.blend)
+$(PORTABLE): .venv/ready $(shell find addon/kernels -name "*.py") $(wildcard blend_scenes/*.blend blend_scenes/*/*.blend)
 	.venv/bin/python tools/build_portable_kernels.py
 	touch $@
 

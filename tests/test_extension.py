@@ -149,6 +149,14 @@ def test_extension_zip_is_as_blender_asks(zips, platform):
     assert [n for n in names if n.endswith(".whl")] == [wheel[0][2:]]
     tag = wheel[0][:-len(".whl")].split("-")[-1]
     assert any(re.match(p, t) for t in tag.split(".") for p in PLATFORM_TAGS[platform]), (platform, tag)
+    # The portable kernels (kernels/portable.py): only those that run on this platform, and on Linux x86-64 those
+    # this machine built (make test builds them, as make extension does).
+    portable = {n.split("/")[2] for n in names if n.startswith("kernels/portable/") and n.count("/") > 2}
+    assert all(build_extension.PORTABLE_TARGETS[platform] in key for key in portable), (platform, portable)
+    from addon.kernels.portable import shipped_dir
+
+    if platform == "linux-x64" and sys.platform.startswith("linux") and os.path.isdir(shipped_dir()):
+        assert os.path.basename(shipped_dir()) in portable
     # Permissions: a table of Blender's known kinds, each said in at most 64 characters, no final punctuation.
     permissions = manifest["permissions"]
     assert set(permissions) <= {"files", "network", "clipboard", "camera", "microphone"} and "files" in permissions
