@@ -54,9 +54,18 @@ from .roulette import survival_probability
 CAMERA_BLOCK = wp.constant(0)
 
 _kernels: dict = {}
-_load_lock = threading.Lock()
-"""One kernel load at a time: a render may leave one compiling in a thread of its own when it is cancelled
-(engine/final_render.py), and the viewport loads in its worker."""
+_load_locks: dict[str, threading.Lock] = {}
+"""One load at a time of each kernel: a render may leave one compiling in a thread of its own when it is
+cancelled (engine/final_render.py), the viewport loads in its worker, and a render on the portable build
+compiles the native one in the background. Different kernels load at once (Warp's own ``load_module`` compiles
+modules on parallel threads), so that a render that only loads the portable build does not wait for another's
+compile."""
+_locks_lock = threading.Lock()
+
+
+def _load_lock(module) -> threading.Lock:
+    with _locks_lock:
+        return _load_locks.setdefault(module.name, threading.Lock())
 
 
 def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions(),
@@ -346,15 +355,18 @@ def load_kernels(device: str, features: Features | None = None, options: RenderO
     chosen = portable
     if chosen is None:
         chosen = starts_portable(features, device, options)
-    with _load_lock:
-        try:
-            wp.load_module(device_kernel(features, device, options, chosen).module, device=device)
-        except Exception:
-            if portable is not None or not chosen:
-                raise
-            # A shipped object this process cannot load (a damaged or foreign file): the native build, compiled.
-            chosen = False
-            wp.load_module(device_kernel(features, device, options).module, device=device)
+    module = device_kernel(features, device, options, chosen).module
+    try:
+        with _load_lock(module):
+            wp.load_module(module, device=device)
+    except Exception:
+        if portable is not None or not chosen:
+            raise
+        # A shipped object this process cannot load (a damaged or foreign file): the native build, compiled.
+        chosen = False
+        module = device_kernel(features, device, options).module
+        with _load_lock(module):
+            wp.load_module(module, device=device)
     return chosen
 
 
