@@ -219,6 +219,11 @@ def stats_line(progress, samples: int, device_name: str, warnings: int = 0) -> s
     return f"Warp Trace | {remaining}Sample {progress.samples_done}/{samples} | {device_name}{said}"
 
 
+def kernel_build_note(renderer) -> str:
+    """What the header adds while the render runs the package's portable kernels (kernels/portable.py)."""
+    return " | Portable kernels (compiling this CPU's)" if getattr(renderer, "kernel_build", "") == "portable" else ""
+
+
 def clock(seconds: float) -> str:
     """Seconds as Blender writes a duration: [H:]MM:SS.ss."""
     minutes, s = divmod(max(seconds, 0.0), 60.0)
@@ -251,9 +256,7 @@ def _render_passes(engine, renderer, settings, device_name, first_sample: int, s
         engine.update_progress(progress.fraction)
         # Blender shows its own Time; Cycles adds Remaining and its memory (update_memory_stats, in MiB).
         engine.update_memory_stats(memory_used=memory, memory_peak=memory)
-        build = " | Portable kernels (compiling this CPU's)" \
-            if getattr(renderer, "kernel_build", "native") == "portable" else ""
-        engine.update_stats("", stats_line(progress, samples, device_name + build, warnings))
+        engine.update_stats("", stats_line(progress, samples, device_name + kernel_build_note(renderer), warnings))
 
     try:
         outcome = render_progressive(

@@ -38,6 +38,7 @@ from ..kernels.scene import Camera
 from . import compat
 from .denoising import DenoiseError, denoise_combined
 from .errors import ErrorLog
+from .final_render import kernel_build_note
 from .export import export_scene
 from .export.camera import region_camera
 from .properties import kernel_bounces
@@ -282,7 +283,7 @@ class ViewportSession:
         line = f"Warp Trace | Sample {interactive.full_samples}/{interactive.max_samples}"
         if interactive.divider > 1:
             line += f" | 1/{interactive.divider} resolution"
-        line += f" | {self.device_name}"
+        line += f" | {self.device_name}{kernel_build_note(interactive.renderer)}"
         if self.warnings:
             n = len(self.warnings)
             line += f" | {n} warning{'s' if n != 1 else ''} (F12 lists them)"
