@@ -8,10 +8,12 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 
 from addon.kernels import Renderer, RenderOptions
+from addon.kernels.integrator.compile_process import STALE_SECONDS, claim, marker_age
 from addon.kernels.integrator.path import device_kernel
 from addon.kernels.portable import SETUP_KERNELS, ship_module
 from support.analytic_scenes import plane_under_point_lights
@@ -29,6 +31,7 @@ import warp as wp
 from addon.kernels.runtime import init_warp
 from addon.kernels.portable import is_compiled
 from addon.kernels import Renderer
+from addon.kernels.integrator.compile_process import STALE_SECONDS, claim, marker_age
 from addon.kernels.integrator.path import device_kernel
 from support.analytic_scenes import plane_under_point_lights
 init_warp(kernel_cache_dir={cache!r}, portable_root={shipped!r})
@@ -40,6 +43,7 @@ r.add_samples({samples})
 r.native_compile.result()
 r.add_samples({samples})
 out["last_build"] = r.kernel_build
+out["markers_left"] = [n for n in os.listdir(wp.config.kernel_cache_dir) if n.endswith(".compiling")]
 np.save({image!r}, r.film.rgba())
 print(json.dumps(out))
 """
@@ -67,7 +71,7 @@ def test_a_cold_start_renders_with_the_shipped_kernels_then_the_native_ones_the_
     # native one was compiled (its compile takes seconds, the render's set-up milliseconds).
     assert out["seeded"] == sorted(folders)
     assert out["first_build"] == "portable" and not out["native_compiled_at_start"]
-    assert out["last_build"] == "native"
+    assert out["last_build"] == "native" and out["markers_left"] == []
     # The two builds compute the same floats (as on every bench scene: experiments/portable_speed.py), so an
     # image whose samples came from both equals the native build's to the bit: a render stays deterministic.
     assert np.array_equal(np.load(tmp_path / "image.npy"), native_image(2 * SAMPLES))
@@ -102,6 +106,19 @@ def test_a_shipped_integrator_that_cannot_load_falls_back_to_compiling_the_nativ
     assert run.returncode == 0, run.stderr[-3000:]
     out = json.loads(run.stdout.strip().splitlines()[-1])
     assert out["build"] == "native" and out["mean"] > 0
+
+
+def test_one_process_at_a_time_compiles_a_kernel(tmp_path):
+    # compile_process.claim: the first to make the marker compiles; a second process waits for it; a marker
+    # older than STALE_SECONDS (its process died) is taken over.
+    marker = str(tmp_path / "wp_kernel.compiling")
+    assert claim(marker) and os.path.exists(marker)
+    assert not claim(marker)
+    old = time.time() - STALE_SECONDS - 1
+    os.utime(marker, (old, old))
+    assert claim(marker)
+    os.remove(marker)
+    assert marker_age(marker) == float("inf")
 
 
 def test_without_portable_kernels_the_render_waits_for_the_native_build():

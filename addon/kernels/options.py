@@ -148,6 +148,9 @@ class RenderOptions:
     a stop is looked for between slices, so that Esc acts within one slice's time (about 0.05 s a sample on
     a 2-core VM) whatever the resolution. Slicing changes no pixel's value (each pixel's samples are added in
     order by one thread)."""
+    cpu_slice_pixels_portable: int = 1 << 14
+    """The same bound while the portable build of the integrator runs (``portable_kernels``: 1.7 to 1.9 times
+    slower a sample), so that Esc acts as soon."""
 
     portable_kernels: bool = True
     """On the CPU, where this machine's own (native) build of the integrator is not compiled yet and the package

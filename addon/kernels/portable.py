@@ -13,8 +13,8 @@ and its LLVM), one folder per module as in Warp's kernel cache.
   (:func:`portable_kernel`): they run briefly, once per render.
 - The integrator has both builds (``integrator.path.trace_kernel(..., portable=...)``). A render whose native
   integrator is not compiled yet starts with the portable one where it is shipped, while the native one compiles
-  in a thread of its own, and switches to it between passes once it is ready (render/renderer.py); the next
-  render starts native.
+  in a process of its own (integrator/compile_process.py), and switches to it between passes once it is ready
+  (render/renderer.py); the next render starts native.
 
 :func:`seed_kernel_cache` copies the shipped folders into Warp's kernel cache when Warp starts (what is there
 already is left alone), so Warp finds them as if it had compiled them itself.

@@ -18,7 +18,6 @@ the options that change its code; each is compiled once and cached by Warp (on d
 from __future__ import annotations
 
 import threading
-from concurrent.futures import Future
 
 import warp as wp
 
@@ -368,31 +367,3 @@ def load_kernels(device: str, features: Features | None = None, options: RenderO
         with _load_lock(module):
             wp.load_module(module, device=device)
     return chosen
-
-
-_background: dict[str, Future] = {}
-_background_lock = threading.Lock()
-
-
-def load_kernels_in_background(device: str, features: Features, options: RenderOptions = DEFAULT_OPTIONS) -> Future:
-    """:func:`load_kernels` in a thread of its own: a future that is done (its result None, or the compile's
-    exception) once the kernel is ready. One thread per kernel, however many renders ask; a daemon, so that a
-    process that ends does not wait for it (Warp moves a compiled module into its cache whole, so a compile
-    cut short leaves nothing behind)."""
-    name = device_kernel(features, device, options).module.name
-    with _background_lock:
-        future = _background.get(name)
-        if future is not None and not (future.done() and future.exception() is not None):
-            return future
-        future = Future()
-        _background[name] = future
-
-    def load():
-        try:
-            load_kernels(device, features, options, portable=False)
-            future.set_result(None)
-        except BaseException as e:  # handed to whoever waits on the future
-            future.set_exception(e)
-
-    threading.Thread(target=load, name="warptrace-native-compile", daemon=True).start()
-    return future

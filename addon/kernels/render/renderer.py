@@ -19,7 +19,8 @@ from ..film.camera import camera_params
 from ..film.film import Film
 from ..geometry.persistent import GeometryCache
 from ..integrator.features import features_of
-from ..integrator.path import device_kernel, load_kernels, load_kernels_in_background
+from ..integrator.compile_process import load_kernels_in_background
+from ..integrator.path import device_kernel, load_kernels
 from ..options import DEFAULT_OPTIONS, RenderOptions
 from ..runtime import cpu_threads, device_bytes, init_warp
 from ..sampling.sobol import sobol_table_array
@@ -62,8 +63,8 @@ class Renderer:
         """While the render runs the portable integrator (integrator.path.starts_portable): the future of the
         native one's compile in the background, which :meth:`add_samples` switches to once it is done."""
         self._compile_native_after_pass = portable
-        """The native compile starts once the first pass is on the film: its code generation holds the GIL for
-        a second or more, which would delay the first pixel (the render's own work releases it)."""
+        """The native compile (a process of its own, integrator/compile_process.py) starts once the first pass
+        is on the film, which thus has every core."""
         self.dscene = upload_scene(self.scene, device, self.features, options, cache=geometry_cache)
         self.reused_geometry = self.dscene.reused_geometry
         """Whether the meshes and their BVHs came from ``geometry_cache`` (Persistent Data)."""
@@ -99,6 +100,7 @@ class Renderer:
         if self.native_compile is not None and self.native_compile.done():
             if self.native_compile.exception() is None:
                 self.kernel = self._native_kernel
+                self.set_active(self.active_mask)  # the native build's slices
             self.native_compile = None
 
     def set_active(self, mask: np.ndarray) -> None:
@@ -112,9 +114,15 @@ class Renderer:
         # none larger than the options' bound, so that a stop does not wait for a whole pass of a large image.
         n_slices = 1 if self.gpu else min(max(self.num_active, 1), max(
             self.threads * SLICES_PER_THREAD if self.threads > 1 else 1,
-            -(-self.num_active // max(self.options.cpu_slice_pixels, 1))))
+            -(-self.num_active // max(self._slice_pixels(), 1))))
         bounds = np.linspace(0, self.num_active, n_slices + 1).astype(int)
         self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    def _slice_pixels(self) -> int:
+        """The most pixels a CPU slice takes, for the build the passes run."""
+        if self.kernel_build == "portable":
+            return self.options.cpu_slice_pixels_portable
+        return self.options.cpu_slice_pixels
 
     def set_view(self, camera: Camera, width: int, height: int) -> bool:
         """Look through ``camera`` (translation relative to the scene's ``origin``) at a ``width`` x ``height``
