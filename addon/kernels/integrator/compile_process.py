@@ -137,7 +137,7 @@ _background_lock = threading.Lock()
 def load_kernels_in_background(device: str, features: Features, options: RenderOptions = DEFAULT_OPTIONS) -> Future:
     """:func:`load_kernels` in the background: a future that is done (its result None, or the compile's
     exception) once the kernel is loaded. On the CPU the compile runs in a child process
-    (compile_process.py), which a daemon thread waits for, then loads its module from the cache. One per
+    (:func:`compile_in_child`), which a daemon thread waits for, then loads its module from the cache. One per
     kernel, however many renders ask; a process that ends does not wait for it (Warp moves a compiled module
     into its cache whole, so a compile cut short leaves nothing behind)."""
     name = device_kernel(features, device, options).module.name
@@ -150,8 +150,8 @@ def load_kernels_in_background(device: str, features: Features, options: RenderO
 
     def load():
         try:
-            # On the CPU, compiled in a process of its own (compile_process.py), then loaded from the cache;
-            # where no process can do it, compiled here.
+            # On the CPU, compiled in a process of its own, then loaded from the cache; where no process can
+            # do it, compiled here.
             if not is_cuda(device):
                 compile_in_child(features, options.roulette, device_kernel(features, device, options).module)
             load_kernels(device, features, options, portable=False)
