@@ -6,8 +6,8 @@ The scene is exported as a render would export it (on Blender's main thread, fro
 load, so that opening the file is not slowed), on the devices and with the passes ``final_render
 .render_kernels`` chooses, and rendered at 8 x 8 pixels, one sample, in the thread: that compiles every module
 the render will load (the integrator, and the BVH builders' and the film's kernels), not only the integrator.
-A render that needs the kernel this one compiles waits for it (``integrator.path.load_kernels`` loads each
-kernel once at a time), unless it starts with the package's portable build (kernels/portable.py). Nothing
+A render that needs the kernel this one compiles waits for it (``integrator.path.load_kernels`` runs one load
+of each kernel at a time), unless it starts with the package's portable build (kernels/portable.py). Nothing
 happens in background mode (a command-line render starts at once, where a compile ahead would only compete with
 it) or for other engines.
 """

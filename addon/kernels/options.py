@@ -155,7 +155,7 @@ class RenderOptions:
     portable_kernels: bool = True
     """On the CPU, where this machine's own (native) build of the integrator is not compiled yet and the package
     ships a portable build of it (kernels/portable.py), the render starts at once with the portable one while
-    the native one compiles in a thread of its own, and switches to it between passes once it is ready. Off:
+    the native one compiles in a process of its own, and switches to it between passes once it is ready. Off:
     the render waits for the native compile, as Warp alone would."""
 
     cpu_bvh: BvhOptions = CPU_BVH

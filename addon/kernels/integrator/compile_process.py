@@ -67,10 +67,15 @@ def compile_native(spec: dict) -> None:
         kernel = trace_kernel(Features(**spec["features"]), RouletteOptions(**spec["roulette"]))
         wp.load_module(kernel.module, device="cpu")
     finally:
-        try:
-            os.remove(spec["marker"])
-        except OSError:
-            pass
+        remove_marker(spec["marker"])
+
+
+def remove_marker(marker: str) -> None:
+    """The compile marker gone (the compile ended, or never started)."""
+    try:
+        os.remove(marker)
+    except OSError:
+        pass
 
 
 def marker_age(marker: str) -> float:
@@ -122,10 +127,7 @@ def compile_in_child(features: Features, roulette: RouletteOptions, module) -> b
         run = subprocess.run([exe, "-c", CHILD, json.dumps(spec)], env=env, stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, creationflags=flags)
     except (OSError, subprocess.SubprocessError):
-        try:
-            os.remove(marker)
-        except OSError:
-            pass
+        remove_marker(marker)
         return False
     return run.returncode == 0
 
@@ -140,20 +142,20 @@ def load_kernels_in_background(device: str, features: Features, options: RenderO
     (:func:`compile_in_child`), which a daemon thread waits for, then loads its module from the cache. One per
     kernel, however many renders ask; a process that ends does not wait for it (Warp moves a compiled module
     into its cache whole, so a compile cut short leaves nothing behind)."""
-    name = device_kernel(features, device, options).module.name
+    module = device_kernel(features, device, options).module
     with _background_lock:
-        future = _background.get(name)
+        future = _background.get(module.name)
         if future is not None and not (future.done() and future.exception() is not None):
             return future
         future = Future()
-        _background[name] = future
+        _background[module.name] = future
 
     def load():
         try:
             # On the CPU, compiled in a process of its own, then loaded from the cache; where no process can
             # do it, compiled here.
             if not is_cuda(device):
-                compile_in_child(features, options.roulette, device_kernel(features, device, options).module)
+                compile_in_child(features, options.roulette, module)
             load_kernels(device, features, options, portable=False)
             future.set_result(None)
         except BaseException as e:  # handed to whoever waits on the future
