@@ -124,3 +124,21 @@ def test_one_process_at_a_time_compiles_a_kernel(tmp_path):
 def test_without_portable_kernels_the_render_waits_for_the_native_build():
     with Renderer(plane_under_point_lights(2)[0], device="cpu", options=RenderOptions(portable_kernels=False)) as r:
         assert r.kernel_build == "native" and r.native_compile is None
+
+
+def test_the_inlining_threshold_changes_speed_not_bits():
+    """The CPU integrator's LLVM inlining threshold (RenderOptions.cpu_inline_threshold, 20000) against LLVM's
+    own (0): a build of its own (the kernel's name and module differ), and the same image bit for bit, since
+    inlining reorders no floating-point operation."""
+    scene = plane_under_point_lights(2)[0]
+    images, modules = [], []
+    for threshold in (RenderOptions().cpu_inline_threshold, 0):
+        options = RenderOptions(portable_kernels=False, cpu_inline_threshold=threshold)
+        with Renderer(scene, device="cpu", options=options) as r:
+            r.add_samples(SAMPLES)
+            images.append(r.film.rgba())
+            modules.append(r.kernel.module)
+    assert modules[0] is not modules[1]
+    assert modules[0].options["cpu_compiler_flags"] == "-march=native -mllvm -inline-threshold=20000"
+    assert modules[1].options["cpu_compiler_flags"] == "-march=native"
+    assert np.array_equal(images[0], images[1])

@@ -148,15 +148,22 @@ class RenderOptions:
     a stop is looked for between slices, so that Esc acts within one slice's time (about 0.05 s a sample on
     a 2-core VM) whatever the resolution. Slicing changes no pixel's value (each pixel's samples are added in
     order by one thread)."""
-    cpu_slice_pixels_portable: int = 1 << 14
-    """The same bound while the portable build of the integrator runs (``portable_kernels``: 1.7 to 1.9 times
-    slower a sample), so that Esc acts as soon."""
 
     portable_kernels: bool = True
     """On the CPU, where this machine's own (native) build of the integrator is not compiled yet and the package
     ships a portable build of it (kernels/portable.py), the render starts at once with the portable one while
-    the native one compiles in a process of its own, and switches to it between passes once it is ready. Off:
+    the native one compiles in a process of its own at the lowest priority (the two render about as fast:
+    ``cpu_inline_threshold``), and switches to it between passes once it is ready. Off:
     the render waits for the native compile, as Warp alone would."""
+
+    cpu_inline_threshold: int = 20000
+    """LLVM's inlining threshold for both CPU builds of the integrator (0: LLVM's own, 225), which replaces Warp's
+    default CPU flags (threshold 9000, SLP vectorization's depth capped at 4) for it. Warp passes structs by
+    value, so each call that takes the scene's structs (the hit's position, a light's estimate, the traversal's
+    node visit) copies kilobytes unless it is inlined. Measured (docs/decisions.md): the native build 1.04 to
+    1.2 times as fast a sample as with Warp's defaults, the portable one as fast as the native (it was 1.7 to
+    1.9 times slower with LLVM's 225), the same bits. Part of the kernels' names and cache keys; CUDA inlines
+    everything anyway."""
 
     cpu_bvh: BvhOptions = CPU_BVH
     cuda_bvh: BvhOptions = CUDA_BVH

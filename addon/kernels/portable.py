@@ -11,10 +11,11 @@ and its LLVM), one folder per module as in Warp's kernel cache.
 
 - The set-up kernels (BVH layout, triangle boxes, scene validation) are always portable
   (:func:`portable_kernel`): they run briefly, once per render.
-- The integrator has both builds (``integrator.path.trace_kernel(..., portable=...)``). A render whose native
-  integrator is not compiled yet starts with the portable one where it is shipped, while the native one compiles
-  in a process of its own (integrator/compile_process.py), and switches to it between passes once it is ready
-  (render/renderer.py); the next render starts native.
+- The integrator has both builds (``integrator.path.trace_kernel(..., portable=...)``), each with LLVM's
+  inlining threshold raised (:func:`integrator_flags`), which makes the portable one about as fast as the native
+  one. A render whose native integrator is not compiled yet starts with the portable one where it is shipped,
+  while the native one compiles in a process of its own at the lowest priority (integrator/compile_process.py),
+  and switches to it between passes once it is ready (render/renderer.py); the next render starts native.
 
 :func:`seed_kernel_cache` copies the shipped folders into Warp's kernel cache when Warp starts (what is there
 already is left alone), so Warp finds them as if it had compiled them itself.
@@ -38,9 +39,22 @@ SETUP_KERNELS: list = []
 """Every :func:`portable_kernel` defined (what the package ships besides the integrators)."""
 
 
-def make_portable(module) -> None:
-    """Compile ``module`` (a ``warp.Module``) for the generic CPU target."""
-    wp.set_module_options({"cpu_compiler_flags": PORTABLE_FLAGS}, module)
+NATIVE_FLAGS = "-march=native"
+"""Warp's default CPU compiler flags: this machine's own instruction set."""
+
+
+def integrator_flags(portable: bool, inline_threshold: int) -> str:
+    """The CPU compiler flags of an integrator build: the generic target's (``portable``) or this machine's, with
+    LLVM's inlining threshold ``inline_threshold`` (options.RenderOptions.cpu_inline_threshold; 0: LLVM's own)."""
+    flags = PORTABLE_FLAGS if portable else NATIVE_FLAGS
+    if inline_threshold > 0:
+        flags = f"{flags} -mllvm -inline-threshold={int(inline_threshold)}".strip()
+    return flags
+
+
+def set_cpu_flags(module, flags: str) -> None:
+    """Compile ``module`` (a ``warp.Module``) for the CPU with ``flags`` (:func:`integrator_flags`)."""
+    wp.set_module_options({"cpu_compiler_flags": flags}, module)
 
 
 def portable_kernel(function):
@@ -102,7 +116,7 @@ def is_compiled(module) -> bool:
 
 
 def ship_module(module, root: str = SHIPPED_ROOT) -> str:
-    """Compile Warp ``module`` for the CPU (with the module's own flags: portable where :func:`make_portable`
+    """Compile Warp ``module`` for the CPU (with the module's own flags: portable where :func:`set_cpu_flags`
     made it so) as a render would load it, and copy it from Warp's kernel cache into the shipped folder of
     ``root``, without its generated source (only the object and the metadata are loaded): the module's folder
     there."""

@@ -3,7 +3,9 @@
 
 Warp's code generation is Python that holds the GIL for seconds: compiled in a thread of the render's process,
 it slowed everything the render does in Python meanwhile (its first pixel, its answer to Esc, the image it
-writes back; docs/decisions.md). A process of its own shares only the cores. It compiles into the same kernel
+writes back; docs/decisions.md). A process of its own shares only the cores, and at the lowest priority not even
+those while the render keeps them busy: the portable build renders about as fast (options.RenderOptions
+.cpu_inline_threshold), so the compile is for the next render, in the machine's idle time. It compiles into the same kernel
 cache, from which the render then loads the module in milliseconds; it outlives a render process that ends
 first (a command-line render of one frame), so that the next render finds it compiled.
 
@@ -35,6 +37,8 @@ CHILD_PACKAGE = "warptrace_compile_kernels"
 
 CHILD = f"""
 import importlib.util, json, os, sys
+if hasattr(os, "nice"):
+    os.nice(19)  # the lowest priority: the render's threads come first
 spec = importlib.util.spec_from_file_location({CHILD_PACKAGE!r}, os.path.join({KERNELS_DIR!r}, "__init__.py"),
                                               submodule_search_locations=[{KERNELS_DIR!r}])
 package = importlib.util.module_from_spec(spec)
@@ -58,13 +62,14 @@ def python_executable() -> str | None:
 
 
 def compile_native(spec: dict) -> None:
-    """In the child: the native integrator for ``spec`` (features, roulette) compiled into Warp's kernel cache
+    """In the child: the native integrator for ``spec`` (features, roulette, inlining threshold) compiled into Warp's kernel cache
     (``WARP_CACHE_PATH`` from the parent), then its compile marker removed."""
     from ..runtime import init_warp
 
     try:
         init_warp(portable_root="")
-        kernel = trace_kernel(Features(**spec["features"]), RouletteOptions(**spec["roulette"]))
+        kernel = trace_kernel(Features(**spec["features"]), RouletteOptions(**spec["roulette"]),
+                              inline_threshold=spec["inline_threshold"])
         wp.load_module(kernel.module, device="cpu")
     finally:
         remove_marker(spec["marker"])
@@ -105,8 +110,9 @@ def claim(marker: str) -> bool:
     return False
 
 
-def compile_in_child(features: Features, roulette: RouletteOptions, module) -> bool:
-    """Compile the native CPU integrator for ``features`` and ``roulette`` (Warp ``module``) in a child process,
+def compile_in_child(features: Features, roulette: RouletteOptions, inline_threshold: int, module) -> bool:
+    """Compile the native CPU integrator for ``features``, ``roulette`` and LLVM's ``inline_threshold`` (Warp
+    ``module``) in a child process,
     into this process's kernel cache, and wait for it; where another process compiles it already, wait for
     that one instead. Whether it is compiled (False too where no Python can be started)."""
     exe = python_executable()
@@ -117,11 +123,12 @@ def compile_in_child(features: Features, roulette: RouletteOptions, module) -> b
         while not is_compiled(module) and marker_age(marker) < STALE_SECONDS:
             time.sleep(WAIT_POLL_SECONDS)
         return is_compiled(module)
-    spec = {"features": dataclasses.asdict(features), "roulette": dataclasses.asdict(roulette), "marker": marker}
+    spec = {"features": dataclasses.asdict(features), "roulette": dataclasses.asdict(roulette),
+            "inline_threshold": int(inline_threshold), "marker": marker}
     # Warp puts its version below WARP_CACHE_PATH: the parent's cache is that folder of its parent.
     env = dict(os.environ, WARP_CACHE_PATH=os.path.dirname(wp.config.kernel_cache_dir),
                PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    flags = subprocess.CREATE_NO_WINDOW if os.name == "nt" else 0
+    flags = subprocess.CREATE_NO_WINDOW | subprocess.IDLE_PRIORITY_CLASS if os.name == "nt" else 0
     try:
         # No pipes: a child writing to the pipe of a parent that ended would be stopped by it.
         run = subprocess.run([exe, "-c", CHILD, json.dumps(spec)], env=env, stdin=subprocess.DEVNULL,
@@ -155,7 +162,7 @@ def load_kernels_in_background(device: str, features: Features, options: RenderO
             # On the CPU, compiled in a process of its own, then loaded from the cache; where no process can
             # do it, compiled here.
             if not is_cuda(device):
-                compile_in_child(features, options.roulette, module)
+                compile_in_child(features, options.roulette, options.cpu_inline_threshold, module)
             load_kernels(device, features, options, portable=False)
             future.set_result(None)
         except BaseException as e:  # handed to whoever waits on the future

@@ -34,7 +34,7 @@ from ..lights.emissive_triangles import sample_triangle_light
 from ..lights.environment import EnvironmentMap, environment_radiance, pdf_environment
 from ..sampling.mis import power_heuristic
 from ..options import DEFAULT_CUDA_LAUNCH, DEFAULT_OPTIONS, CudaLaunch, RenderOptions, RouletteOptions, is_cuda
-from ..portable import is_compiled, make_portable
+from ..portable import integrator_flags, is_compiled, set_cpu_flags
 from ..runtime import init_warp
 from ..sampling.patterns import pattern_block, pixel_seed
 from ..sampling.samplers import basis_to_world, pdf_cosine_hemisphere, sample_cosine_hemisphere
@@ -68,11 +68,13 @@ def _load_lock(module) -> threading.Lock:
 
 
 def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions(),
-                 launch: CudaLaunch = DEFAULT_CUDA_LAUNCH, portable: bool = False):
+                 launch: CudaLaunch = DEFAULT_CUDA_LAUNCH, portable: bool = False,
+                 inline_threshold: int = DEFAULT_OPTIONS.cpu_inline_threshold):
     """The integrator kernel specialised for ``features``, with Russian roulette's rule ``roulette``, launched
     as ``launch`` on a GPU (built once per combination; ``launch`` changes nothing on the CPU); ``portable``:
-    compiled for the generic CPU target instead of this machine's (kernels/portable.py), the same code."""
-    key = (features, roulette, launch, portable)
+    compiled for the generic CPU target instead of this machine's (kernels/portable.py), the same code;
+    ``inline_threshold``: LLVM's inlining threshold for the CPU build (options.RenderOptions)."""
+    key = (features, roulette, launch, portable, inline_threshold)
     if key in _kernels:
         return _kernels[key]
     ORTHO = features.ortho
@@ -315,12 +317,14 @@ def trace_kernel(features: Features, roulette: RouletteOptions = RouletteOptions
 
     on = "_".join(k for k, v in vars(features).items() if v) or "base"
     rr = f"rr{RR_START}{'sqrt' if RR_SQRT else 'm'}"
-    name = f"trace_paths_{on}_{rr}{'_portable' if portable else ''}"
+    # Warp names a module="unique" module by the kernel's name and code: every build that differs in its
+    # options must differ in its name, or the builds would share one module (and its last options).
+    inline = "" if inline_threshold == DEFAULT_OPTIONS.cpu_inline_threshold else f"_inline{int(inline_threshold)}"
+    name = f"trace_paths_{on}_{rr}{inline}{'_portable' if portable else ''}"
     # No backward pass: nothing differentiates the renderer, and it halves the compile time.
     kernel = wp.kernel(trace_paths, name=name, enable_backward=False, module="unique",
                        launch_bounds=launch.launch_bounds)
-    if portable:
-        make_portable(kernel.module)
+    set_cpu_flags(kernel.module, integrator_flags(portable, inline_threshold))
     _kernels[key] = kernel
     return kernel
 
@@ -329,7 +333,8 @@ def device_kernel(features: Features, device: str, options: RenderOptions = DEFA
                   portable: bool = False):
     """The integrator kernel that renders ``features`` on ``device`` with ``options`` (``portable``: its build
     for the generic CPU target)."""
-    return trace_kernel(features, options.roulette, options.launch_for(device), portable)
+    return trace_kernel(features, options.roulette, options.launch_for(device), portable,
+                        options.cpu_inline_threshold)
 
 
 def starts_portable(features: Features, device: str, options: RenderOptions = DEFAULT_OPTIONS) -> bool:

@@ -10,6 +10,7 @@ tree picks (tree.py), it weighs each entry by its power times its irradiance per
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,12 +148,19 @@ class SceneLights:
 def scene_lights(scene: Scene, split_objects: bool) -> SceneLights:
     """The emitters of a sanitized ``scene`` by power (light objects split out if ``split_objects``)."""
     tris = np.ascontiguousarray(scene.triangles, np.int32)
-    emission_per_triangle = scene.material_emission[scene.triangle_material] if len(tris) else np.zeros((0, 3))
-    # Areas matter only where a triangle emits (its power, and the pdf of a point on it); elsewhere 0.
-    emissive = np.flatnonzero(np.any(emission_per_triangle > 0, axis=1))
-    areas = np.zeros(len(tris), np.float32)
-    areas[emissive] = triangle_areas(scene.vertices, tris[emissive])
+    # Only the triangles of emitting materials are looked at (a million-triangle scene lit by lamps has none):
+    # their areas (their power, and the pdf of a point on them; 0 elsewhere) and the distribution over them.
+    emitting = np.any(scene.material_emission > 0, axis=1)
+    candidates = (np.flatnonzero(emitting[scene.triangle_material]).astype(np.int32) if len(tris) and emitting.any()
+                  else np.zeros(0, np.int32))
+    candidate_areas = (triangle_areas(scene.vertices, tris[candidates]).astype(np.float32) if len(candidates)
+                       else np.zeros(0, np.float32))
     sun_disc = sun_area(scene)
-    selection = build_light_selection(emission_per_triangle, areas, light_object_powers(scene, sun_disc),
-                                      split_objects)
+    among = build_light_selection(scene.material_emission[scene.triangle_material[candidates]], candidate_areas,
+                                  light_object_powers(scene, sun_disc), split_objects)
+    areas = np.zeros(len(tris), np.float32)
+    areas[candidates] = candidate_areas
+    triangle_pmf = np.zeros(len(tris), np.float32)
+    triangle_pmf[candidates] = among.triangle_pmf
+    selection = dataclasses.replace(among, triangles=candidates[among.triangles], triangle_pmf=triangle_pmf)
     return SceneLights(selection, areas, sun_disc)

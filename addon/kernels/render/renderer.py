@@ -100,7 +100,6 @@ class Renderer:
         if self.native_compile is not None and self.native_compile.done():
             if self.native_compile.exception() is None:
                 self.kernel = self._native_kernel
-                self.set_active(self.active_mask)  # the native build's slices
             self.native_compile = None
 
     def set_active(self, mask: np.ndarray) -> None:
@@ -114,15 +113,9 @@ class Renderer:
         # none larger than the options' bound, so that a stop does not wait for a whole pass of a large image.
         n_slices = 1 if self.gpu else min(max(self.num_active, 1), max(
             self.threads * SLICES_PER_THREAD if self.threads > 1 else 1,
-            -(-self.num_active // max(self._slice_pixels(), 1))))
+            -(-self.num_active // max(self.options.cpu_slice_pixels, 1))))
         bounds = np.linspace(0, self.num_active, n_slices + 1).astype(int)
         self._slices = [(int(a), int(b - a)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-
-    def _slice_pixels(self) -> int:
-        """The most pixels a CPU slice takes, for the build the passes run."""
-        if self.kernel_build == "portable":
-            return self.options.cpu_slice_pixels_portable
-        return self.options.cpu_slice_pixels
 
     def set_view(self, camera: Camera, width: int, height: int) -> bool:
         """Look through ``camera`` (translation relative to the scene's ``origin``) at a ``width`` x ``height``
