@@ -5,9 +5,9 @@ Warp's code generation is Python that holds the GIL for seconds: compiled in a t
 it slowed everything the render does in Python meanwhile (its first pixel, its answer to Esc, the image it
 writes back; docs/decisions.md). A process of its own shares only the cores, and at the lowest priority not even
 those while the render keeps them busy: the portable build renders about as fast (options.RenderOptions
-.cpu_inline_threshold), so the compile is for the next render, in the machine's idle time. It compiles into the same kernel
-cache, from which the render then loads the module in milliseconds; it outlives a render process that ends
-first (a command-line render of one frame), so that the next render finds it compiled.
+.cpu_inline_threshold), so the compile is for the next render, in the machine's idle time. It compiles into
+the same kernel cache, from which the render then loads the module in milliseconds; it outlives a render
+process that ends first (a command-line render of one frame), so that the next render finds it compiled.
 
 The child imports this package's ``kernels`` folder by its path, under a name of its own: the integrator's
 module is named by its code, not by the package (the add-on may be ``addon``, ``warptrace`` or
@@ -62,8 +62,8 @@ def python_executable() -> str | None:
 
 
 def compile_native(spec: dict) -> None:
-    """In the child: the native integrator for ``spec`` (features, roulette, inlining threshold) compiled into Warp's kernel cache
-    (``WARP_CACHE_PATH`` from the parent), then its compile marker removed."""
+    """In the child: the native integrator for ``spec`` (features, roulette, inlining threshold) compiled into
+    Warp's kernel cache (``WARP_CACHE_PATH`` from the parent), then its compile marker removed."""
     from ..runtime import init_warp
 
     try:
