@@ -40,7 +40,8 @@ SETUP_KERNELS: list = []
 
 
 NATIVE_FLAGS = "-march=native"
-"""Warp's default CPU compiler flags: this machine's own instruction set."""
+"""The CPU compiler flag for this machine's own instruction set (Warp's default flags add inlining and SLP
+settings of their own, which :func:`integrator_flags` replaces for the integrator)."""
 
 
 def integrator_flags(portable: bool, inline_threshold: int) -> str:

@@ -112,9 +112,9 @@ def claim(marker: str) -> bool:
 
 def compile_in_child(features: Features, roulette: RouletteOptions, inline_threshold: int, module) -> bool:
     """Compile the native CPU integrator for ``features``, ``roulette`` and LLVM's ``inline_threshold`` (Warp
-    ``module``) in a child process,
-    into this process's kernel cache, and wait for it; where another process compiles it already, wait for
-    that one instead. Whether it is compiled (False too where no Python can be started)."""
+    ``module``) in a child process, into this process's kernel cache, and wait for it; where another process
+    compiles it already, wait for that one instead. Whether it is compiled (False too where no Python can be
+    started)."""
     exe = python_executable()
     if exe is None or not wp.config.kernel_cache_dir:
         return False
