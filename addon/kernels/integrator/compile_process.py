@@ -30,7 +30,7 @@ import warp as wp
 from ..options import DEFAULT_OPTIONS, RenderOptions, RouletteOptions, is_cuda
 from ..portable import is_compiled, module_folder
 from .features import Features
-from .path import device_kernel, load_kernels, trace_kernel
+from .path import device_kernel, load_kernels
 
 KERNELS_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHILD_PACKAGE = "warptrace_compile_kernels"
@@ -62,15 +62,15 @@ def python_executable() -> str | None:
 
 
 def compile_native(spec: dict) -> None:
-    """In the child: the native integrator for ``spec`` (features, roulette, inlining threshold) compiled into
-    Warp's kernel cache (``WARP_CACHE_PATH`` from the parent), then its compile marker removed."""
+    """In the child: the native integrator for ``spec`` (features and the options of :func:`cpu_kernel_spec`)
+    compiled into Warp's kernel cache (``WARP_CACHE_PATH`` from the parent), then its compile marker removed."""
     from ..runtime import init_warp
 
     try:
         init_warp(portable_root="")
-        kernel = trace_kernel(Features(**spec["features"]), RouletteOptions(**spec["roulette"]),
-                              inline_threshold=spec["inline_threshold"])
-        wp.load_module(kernel.module, device="cpu")
+        options = dataclasses.replace(DEFAULT_OPTIONS, roulette=RouletteOptions(**spec["roulette"]),
+                                      cpu_inline_threshold=spec["cpu_inline_threshold"])
+        wp.load_module(device_kernel(Features(**spec["features"]), "cpu", options).module, device="cpu")
     finally:
         remove_marker(spec["marker"])
 
@@ -110,11 +110,17 @@ def claim(marker: str) -> bool:
     return False
 
 
-def compile_in_child(features: Features, roulette: RouletteOptions, inline_threshold: int, module) -> bool:
-    """Compile the native CPU integrator for ``features``, ``roulette`` and LLVM's ``inline_threshold`` (Warp
-    ``module``) in a child process, into this process's kernel cache, and wait for it; where another process
-    compiles it already, wait for that one instead. Whether it is compiled (False too where no Python can be
-    started)."""
+def cpu_kernel_spec(features: Features, options: RenderOptions) -> dict:
+    """What the child needs to build the same native CPU integrator as ``device_kernel(features, "cpu",
+    options)``: the features and the options that change the CPU build (roulette's rule, the inlining)."""
+    return {"features": dataclasses.asdict(features), "roulette": dataclasses.asdict(options.roulette),
+            "cpu_inline_threshold": int(options.cpu_inline_threshold)}
+
+
+def compile_in_child(features: Features, options: RenderOptions, module) -> bool:
+    """Compile the native CPU integrator for ``features`` and ``options`` (Warp ``module``) in a child process,
+    into this process's kernel cache, and wait for it; where another process compiles it already, wait for that
+    one instead. Whether it is compiled (False too where no Python can be started)."""
     exe = python_executable()
     if exe is None or not wp.config.kernel_cache_dir:
         return False
@@ -123,8 +129,7 @@ def compile_in_child(features: Features, roulette: RouletteOptions, inline_thres
         while not is_compiled(module) and marker_age(marker) < STALE_SECONDS:
             time.sleep(WAIT_POLL_SECONDS)
         return is_compiled(module)
-    spec = {"features": dataclasses.asdict(features), "roulette": dataclasses.asdict(roulette),
-            "inline_threshold": int(inline_threshold), "marker": marker}
+    spec = dict(cpu_kernel_spec(features, options), marker=marker)
     # Warp puts its version below WARP_CACHE_PATH: the parent's cache is that folder of its parent.
     env = dict(os.environ, WARP_CACHE_PATH=os.path.dirname(wp.config.kernel_cache_dir),
                PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
@@ -162,7 +167,7 @@ def load_kernels_in_background(device: str, features: Features, options: RenderO
             # On the CPU, compiled in a process of its own, then loaded from the cache; where no process can
             # do it, compiled here.
             if not is_cuda(device):
-                compile_in_child(features, options.roulette, options.cpu_inline_threshold, module)
+                compile_in_child(features, options, module)
             load_kernels(device, features, options, portable=False)
             future.set_result(None)
         except BaseException as e:  # handed to whoever waits on the future
