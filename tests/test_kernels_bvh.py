@@ -205,26 +205,34 @@ def test_rays_through_shared_edges_and_vertices_hit(device):
           "(BVH2 and BVH4)")
 
 
+def native_sah_tree(v: np.ndarray, t: np.ndarray):
+    """Warp's SAH tree (leaves of 2) of a mesh, built on the CPU and read as warp_bvh.py reads it, before its
+    layout: (native head, lower and upper node halves, leaf-slot triangles, root)."""
+    from addon.kernels.geometry import warp_bvh as bvh_module
+
+    init_warp()
+    points = wp.array(v, dtype=wp.vec3, device="cpu")
+    indices = wp.array(t.reshape(-1), dtype=wp.int32, device="cpu")
+    lowers, uppers = wp.empty(len(t), dtype=wp.vec3, device="cpu"), wp.empty(len(t), dtype=wp.vec3, device="cpu")
+    wp.launch(bvh_module.triangle_boxes, len(t), [points, indices, lowers, uppers], device="cpu")
+    native = wp.Bvh(lowers, uppers, constructor="sah", leaf_size=2)
+    head = bvh_module.native_head(native, "cpu")
+    lo, hi = bvh_module.native_nodes(head, head.num_nodes, "cpu")
+    return (head, lo, hi) + bvh_module.native_order(head, "cpu")
+
+
 def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
     """A tree laid out as Warp's LBVH leaves it (a subtree muted under a packed leaf, its nodes unreachable),
     made here from a SAH tree by turning the root's larger child into one leaf of its whole subtree: warp_bvh.py walks
     it from the root for the nodes in use, and the traversal finds every hit through the big leaf."""
     from addon.kernels.geometry import warp_bvh as bvh_module
 
-    init_warp()
     v, t = stacked(300)
     origins, dirs = rays_at_centroids(v, t, 200, seed=2)
     expected = brute_force(v, t, origins, dirs)
-    points = wp.array(v, dtype=wp.vec3, device="cpu")
-    indices = wp.array(t.reshape(-1), dtype=wp.int32, device="cpu")
     # The tree is built and edited on the CPU (whatever Warp's default device), then uploaded to ``device``.
-    lowers, uppers = wp.empty(len(t), dtype=wp.vec3, device="cpu"), wp.empty(len(t), dtype=wp.vec3, device="cpu")
-    wp.launch(bvh_module.triangle_boxes, len(t), [points, indices, lowers, uppers], device="cpu")
-    native = wp.Bvh(lowers, uppers, constructor="sah", leaf_size=2)
-    head = bvh_module.native_head(native, "cpu")
+    head, lo, hi, prims, root = native_sah_tree(v, t)
     n = head.num_nodes
-    lo, hi = bvh_module.native_nodes(head, n, "cpu")
-    prims, root = bvh_module.native_order(head, "cpu")
     def leaf_slots(node: int) -> tuple[int, int]:
         """The slots a subtree's leaves cover (contiguous in a top-down tree)."""
         stack, first, last = [node], len(t), 0
@@ -258,3 +266,30 @@ def test_tree_with_unreachable_nodes_and_a_big_leaf(device):
         assert np.all(faces.numpy() >= 0) and np.all(rel < T_RELATIVE), f"wide {wide}: max rel {rel.max()}"
     print(f"\nMEASURED LBVH-like tree ({n} nodes, a leaf of {last - first} triangles) on {device}: "
           f"{len(tree.nodes)} inner nodes kept, 0 of {len(origins)} hits lost")
+
+
+def test_a_tree_read_wrong_fails_loudly():
+    """warp_bvh._layout checks what it reads: leaf ranges that overlap or leave a slot out, or slots that hold a
+    triangle twice, raise (a Warp whose layout differs must fail, not lose hits); the tree as Warp left it lays
+    out."""
+    from addon.kernels.geometry import warp_bvh as bvh_module
+
+    v, t = stacked(300)
+    head, lo, hi, prims, root = native_sah_tree(v, t)
+    assert len(bvh_module._layout(lo, hi, prims, root, len(t), head.max_depth).leaf_triangles) == len(t)
+    leaves = np.flatnonzero(lo[:, 3] >> 31)
+    # a leaf of two or more slots made one shorter: the next leaf's first slot is then covered by none
+    two = leaves[(hi[leaves, 3] & 0x7FFFFFFF) - (lo[leaves, 3] & 0x7FFFFFFF) >= 2][0]
+    short = hi.copy()
+    short[two, 3] -= 1
+    overlap = lo.copy()  # a leaf's range starts one slot early: that slot is covered twice
+    start = leaves[(lo[leaves, 3] & 0x7FFFFFFF) > 0][0]
+    overlap[start, 3] -= 1
+    twice = prims.copy()
+    twice[1] = twice[0]
+    for name, (lower, upper, slots) in {"a slot left out": (lo, short, prims),
+                                        "a slot covered twice": (overlap, hi, prims),
+                                        "a triangle in two slots": (lo, hi, twice)}.items():
+        with pytest.raises(RuntimeError, match="layout"):
+            bvh_module._layout(lower, upper, slots, root, len(t), head.max_depth)
+            pytest.fail(f"{name}: laid out without complaint")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from addon.kernels.runtime import PARALLEL_LAUNCH
 from addon.kernels.scene.validate import cross_length, triangle_areas, usable_triangles
 
 
@@ -35,9 +36,11 @@ def test_named_cases():
 
 def test_agrees_with_the_float64_rule_near_degeneracy():
     """Third vertices pushed off the line through the first two by 0 to 1e-3 of the edge, at scales from
-    1e-20 to 1e15 and offsets up to 1e6: the shortcut must never decide otherwise than the full rule."""
+    1e-20 to 1e15 and offsets up to 1e6: the shortcut must never decide otherwise than the full rule. As many
+    triangles as make the classifying kernel run in slices (one per core), so that the slices' seams are
+    checked too."""
     rng = np.random.default_rng(7)
-    n = 200_000
+    n = PARALLEL_LAUNCH + 20_000
     scale = 10.0 ** rng.uniform(-20, 15, n)
     offset = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-3, 6, (n, 1))
     a = offset + rng.normal(size=(n, 3)) * scale[:, None]

@@ -10,7 +10,8 @@ kernel compiled or loaded), then the timed samples. The film (per-pixel sums, su
 is hashed; the same hash on both sides means the same image to the bit. Sides alternate ``--repeat`` times, so
 that a slow spell of the machine hits both alike; speed is the median of M samples/s (pixels x samples per
 second). With ``--noise-threshold`` the renders are adaptive (checks at fixed sample counts, so still
-deterministic).
+deterministic). Each side's set-up (the Renderer made: sanitize, BVHs, upload; and its first pass, one sample)
+is timed as well, in seconds (the first scene's includes loading the kernels into the process).
 """
 
 from __future__ import annotations
@@ -37,8 +38,10 @@ def worker(root: str, scenes: list[str], device: str, size: int, samples: int, p
     for path in scenes:
         scene = resized(Scene.load_npz(path), size)
         for pattern in patterns:
+            t = time.perf_counter()
             with Renderer(scene, device=device, max_bounces=bounces, seed=1, pattern=pattern) as r:
                 r.add_samples(1)
+                setup = time.perf_counter() - t
                 t = time.perf_counter()
                 render_progressive(r, samples, noise_threshold=noise_threshold)
                 seconds = time.perf_counter() - t
@@ -48,7 +51,8 @@ def worker(root: str, scenes: list[str], device: str, size: int, samples: int, p
                     digest.update(a.tobytes())
                 pixel_samples = float(film.counts.numpy().sum()) - film.width * film.height
             print(json.dumps({"scene": os.path.basename(path), "pattern": pattern, "digest": digest.hexdigest(),
-                              "seconds": seconds, "msamples_per_s": pixel_samples / seconds / 1e6}), flush=True)
+                              "seconds": seconds, "msamples_per_s": pixel_samples / seconds / 1e6,
+                              "setup_seconds": setup}), flush=True)
 
 
 def run_side(root: str, args) -> list[dict]:
@@ -90,17 +94,20 @@ def main(argv=None) -> None:
     for i, first in enumerate(runs["new"][0]):
         digests = {name: {r[i]["digest"] for r in side} for name, side in runs.items()}
         speed = {name: sorted(r[i]["msamples_per_s"] for r in side)[len(side) // 2] for name, side in runs.items()}
+        setup = {name: sorted(r[i]["setup_seconds"] for r in side)[len(side) // 2] for name, side in runs.items()}
         same = digests["old"] == digests["new"] and len(digests["new"]) == 1
         same_everywhere &= same
         rows.append({"scene": first["scene"], "pattern": first["pattern"], "same_bits": same,
                      "old_msamples_per_s": speed["old"], "new_msamples_per_s": speed["new"],
                      "new_over_old": speed["new"] / speed["old"],
+                     "old_setup_seconds": setup["old"], "new_setup_seconds": setup["new"],
                      "runs": {name: [r[i]["msamples_per_s"] for r in side] for name, side in runs.items()}})
         each = {name: [r[i]["msamples_per_s"] for r in side] for name, side in runs.items()}
         spread = {name: f"{min(v):.3f}-{max(v):.3f}" for name, v in each.items()}
         print(f"{first['scene']:<28} {first['pattern']:<13} same bits: {'yes' if same else 'NO '}  "
               f"M samples/s old {speed['old']:.3f} ({spread['old']})  new {speed['new']:.3f} ({spread['new']})  "
-              f"new/old {speed['new'] / speed['old']:.3f}", flush=True)
+              f"new/old {speed['new'] / speed['old']:.3f}  set-up s old {setup['old']:.3f} new {setup['new']:.3f}",
+              flush=True)
     ratios = sorted(r["new_over_old"] for r in rows)
     print(f"{args.device}, {args.size} px wide, {args.samples} samples, {args.repeat} runs a side: "
           f"{'every image the same to the bit' if same_everywhere else 'IMAGES DIFFER'}; new/old speed median "

@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
 
 import numpy as np
 import warp as wp
@@ -84,6 +86,24 @@ def cpu_threads() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+PARALLEL_LAUNCH = 300_000
+"""From this many items on, a set-up kernel on the CPU is launched in one slice per core (docs/decisions.md,
+"Layout work on the CPU")."""
+
+
+def launch_in_slices(launch_slice: Callable[[int, int], None], n: int, device) -> None:
+    """``launch_slice(first, count)`` over items 0 .. n - 1: on a CPU device with at least
+    :data:`PARALLEL_LAUNCH` items, one slice per core on threads of their own (Warp runs a CPU launch on one
+    thread and releases the GIL), otherwise one launch of all of them."""
+    threads = cpu_threads() if wp.get_device(device).is_cpu and n >= PARALLEL_LAUNCH else 1
+    bounds = [n * i // threads for i in range(threads + 1)]
+    if threads == 1:
+        launch_slice(0, n)
+        return
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(lambda i: launch_slice(bounds[i], bounds[i + 1] - bounds[i]), range(threads)))
 
 
 def device_array(a: np.ndarray, dtype, device: str) -> wp.array:

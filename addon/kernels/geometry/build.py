@@ -11,6 +11,7 @@ import warp as wp
 
 from ..options import BvhOptions
 from ..runtime import cpu_threads
+from .bounds import point_bounds
 from .bvh import FlatBvh, TreeTooDeep, WideBvh, collapse, join
 from .sah import build_sah
 from .warp_bvh import build_bvh
@@ -54,7 +55,7 @@ def build_bvh_in_halves(points: wp.array, triangles: np.ndarray, builder: str | 
                          leaf_size)
         return collapse(tree) if wide else tree
     v = points.numpy()
-    lo, hi = v.min(axis=0), v.max(axis=0)
+    lo, hi = point_bounds(v)
     axis = int(np.argmax(hi - lo))
     x = v[:, axis]
     centre = x[triangles[:, 0]] + x[triangles[:, 1]] + x[triangles[:, 2]]
@@ -64,7 +65,8 @@ def build_bvh_in_halves(points: wp.array, triangles: np.ndarray, builder: str | 
     halves = [np.flatnonzero(below), np.flatnonzero(~below)]
 
     def build(ids: np.ndarray):
-        part = wp.array(np.ascontiguousarray(triangles[ids]).reshape(-1), dtype=wp.int32, device=points.device)
+        half = np.take(triangles, ids, axis=0)  # take: several times faster than triangles[ids] for rows
+        part = wp.array(half.reshape(-1), dtype=wp.int32, device=points.device, copy=False)
         tree = build_bvh(points, part, builder, leaf_size)
         tree.leaf_triangles = ids[tree.leaf_triangles].astype(np.int32)  # the mesh's numbering
         return collapse(tree) if wide else tree

@@ -11,14 +11,13 @@ and sah.py (our own).
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
 
 from ..portable import portable_kernel
-from ..runtime import cpu_threads, init_warp
+from ..runtime import init_warp, launch_in_slices
 
 NODE = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
 """An inner node's two child boxes: rows x, y, z of (lower 0, upper 0, lower 1, upper 1)."""
@@ -70,28 +69,13 @@ def gather_leaf_points(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=
     out[k] = points[indices[3 * tri + k % 3]]
 
 
-PARALLEL_GATHER = 300_000
-"""From this many leaf vertices on, the CPU gathers them in one slice per core (Warp runs a CPU launch on one
-thread and releases the GIL; docs/decisions.md)."""
-
-
 def leaf_points(points: wp.array, indices: wp.array, leaf_triangles: wp.array) -> wp.array:
     """The three vertices of each leaf slot's triangle, in leaf order (on the arrays' device)."""
     device = points.device
     out = wp.empty(3 * leaf_triangles.shape[0], dtype=wp.vec3, device=device)
-    n = out.shape[0]
-    threads = cpu_threads() if device.is_cpu and n >= PARALLEL_GATHER else 1
-    bounds = [n * i // threads for i in range(threads + 1)]
-
-    def gather(i: int) -> None:
-        wp.launch(gather_leaf_points, bounds[i + 1] - bounds[i], [points, indices, leaf_triangles, bounds[i], out],
-                  device=device)
-
-    if threads == 1:
-        gather(0)
-    else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(gather, range(threads)))
+    launch_in_slices(lambda first, count: wp.launch(gather_leaf_points, count,
+                                                    [points, indices, leaf_triangles, first, out], device=device),
+                     out.shape[0], device)
     return out
 
 

@@ -11,6 +11,7 @@ import warp as wp
 from ..options import BvhOptions
 from ..runtime import device_array
 from ..scene import Scene
+from .bounds import point_bounds
 from .build import mesh_bvh
 from .bvh import CHILDREN4, NODE, NODE4, FlatBvh, WideBvh, collapse, concatenate, leaf_points
 from .device_geometry import InstanceSet, TriangleBvh
@@ -114,7 +115,7 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
         s.indices = wp.zeros(1, dtype=wp.int32, device=device)
     # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
     if len(I):
-        lowers, uppers = np.array([v.min(axis=0) for v, _ in meshes]), np.array([v.max(axis=0) for v, _ in meshes])
+        lowers, uppers = (np.array(corner) for corner in zip(*(point_bounds(v) for v, _ in meshes)))
         lo, hi = lowers[I.instance_mesh], uppers[I.instance_mesh]
         corners = np.stack([np.where(np.array([(k >> j) & 1 for j in range(3)], bool), hi, lo) for k in range(8)], 1)
         world = corners @ to_world[:, :3, :3].transpose(0, 2, 1) + to_world[:, None, :3, 3]

@@ -20,7 +20,8 @@ import numpy as np
 import warp as wp
 
 from ..portable import portable_kernel
-from .bvh import STACK_SIZE, FlatBvh, TreeTooDeep, root_leaf
+from ..runtime import init_warp
+from .bvh import NODE, STACK_SIZE, FlatBvh, TreeTooDeep, root_leaf
 
 LAYOUT_ERROR = "Warp's BVH is not in the layout warptrace reads (warp-lang 1.19.0 is the one it pins)"
 
@@ -57,6 +58,29 @@ def triangle_boxes(points: wp.array(dtype=wp.vec3), indices: wp.array(dtype=wp.i
     c = points[indices[3 * i + 2]]
     lowers[i] = wp.min(wp.min(a, b), c)
     uppers[i] = wp.max(wp.max(a, b), c)
+
+
+@portable_kernel
+def layout_inner_nodes(lower: wp.array2d(dtype=wp.float32), upper: wp.array2d(dtype=wp.float32),
+                       inner: wp.array(dtype=wp.int32), first: wp.array(dtype=wp.int32),
+                       last: wp.array(dtype=wp.int32), ref: wp.array(dtype=wp.int32),
+                       count: wp.array(dtype=wp.int32), nodes: wp.array(dtype=NODE),
+                       children: wp.array(dtype=wp.vec4i)):
+    """Inner node i of the laid-out tree from Warp's node ``inner[i]``: its two children's boxes (``lower``,
+    ``upper``: Warp's node halves as floats, the fourth column unused) and their new references and counts
+    (``first``, ``last``: Warp's child fields; ``ref``, ``count``: each Warp node's reference and count)."""
+    i = wp.tid()
+    p = inner[i]
+    left = first[p]
+    right = last[p]
+    m = NODE()
+    for axis in range(3):
+        m[axis, 0] = lower[left, axis]
+        m[axis, 1] = upper[left, axis]
+        m[axis, 2] = lower[right, axis]
+        m[axis, 3] = upper[right, axis]
+    nodes[i] = m
+    children[i] = wp.vec4i(ref[left], ref[right], count[left], count[right])
 
 
 def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
@@ -166,10 +190,14 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         leaf = leaf & seen
     leaves = np.flatnonzero(leaf)
     counts = b[leaves] - a[leaves]
-    if len(leaves) == 0 or counts.min() < 1 or b[leaves].max() > num_triangles:
+    if len(leaves) == 0 or counts.min() < 1 or a[leaves].min() < 0 or b[leaves].max() > num_triangles:
         raise RuntimeError(LAYOUT_ERROR)
-    slots = np.repeat(a[leaves], counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
-    if len(slots) != num_triangles or np.any(np.bincount(prims[slots], minlength=num_triangles) != 1):
+    # The leaves' slot ranges [a, b) must cover every slot once (how many ranges cover each slot: the running
+    # sum of +1 at each start and -1 at each end), and the slots hold every triangle once.
+    cover = np.cumsum(np.bincount(a[leaves], minlength=num_triangles + 1)
+                      - np.bincount(b[leaves], minlength=num_triangles + 1))[:num_triangles]
+    if np.any(cover != 1) or len(prims) != num_triangles or \
+            np.any(np.bincount(prims, minlength=num_triangles) != 1):
         raise RuntimeError(LAYOUT_ERROR)
     if depth > STACK_SIZE:
         raise TreeTooDeep(f"the BVH is {depth} levels deep, more than the traversal's stack of {STACK_SIZE}")
@@ -183,7 +211,6 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
     first = np.flatnonzero(inner == root)[0]
     inner[[0, first]] = inner[[first, 0]]
     ref[inner] = np.arange(len(inner), dtype=np.int32)
-    left, right = a[inner], b[inner]
     # Warp's boxes may be padded; a child's box must still lie inside its parent's (checked on a sample of
     # nodes: it tests that the floats are read where they are).
     check = inner[:: max(1, len(inner) // 4096)]
@@ -191,10 +218,13 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         slack = 1e-5 * np.maximum(np.abs(box_lo[check]), np.abs(box_hi[check])) + 1e-30
         if np.any(box_lo[child] < box_lo[check] - slack) or np.any(box_hi[child] > box_hi[check] + slack):
             raise RuntimeError(LAYOUT_ERROR)
-    nodes = np.empty((len(inner), 3, 4), np.float32)
-    nodes[:, :, 0] = box_lo[left]
-    nodes[:, :, 1] = box_hi[left]
-    nodes[:, :, 2] = box_lo[right]
-    nodes[:, :, 3] = box_hi[right]
-    children = np.stack([ref[left], ref[right], count[left], count[right]], 1)
-    return FlatBvh(nodes, children, prims.astype(np.int32), depth)
+    # The gather in a Warp kernel, which releases the GIL: the two halves of a large mesh lay out at once.
+    init_warp()
+    nodes = wp.empty(len(inner), dtype=NODE, device="cpu")
+    children = wp.empty(len(inner), dtype=wp.vec4i, device="cpu")
+    floats = [wp.array(np.ascontiguousarray(x.view(np.float32)), dtype=wp.float32, device="cpu", copy=False)
+              for x in (lo_raw, hi_raw)]
+    ints = [wp.array(np.ascontiguousarray(x, np.int32), dtype=wp.int32, device="cpu", copy=False)
+            for x in (inner, a, b, ref, count)]
+    wp.launch(layout_inner_nodes, len(inner), floats + ints + [nodes, children], device="cpu")
+    return FlatBvh(nodes.numpy(), children.numpy(), prims.astype(np.int32), depth)

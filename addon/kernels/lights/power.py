@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.bounds import point_bounds
 from ..scene import LIGHT_FLAGS, LIGHT_KINDS, Scene
 from ..scene.validate import triangle_areas
 
@@ -81,9 +82,10 @@ def build_light_selection(emission: np.ndarray, areas: np.ndarray,
 
 def scene_radius(scene: Scene) -> float:
     """Radius of a sphere around everything: what a sun's irradiance falls on, for its power."""
-    pts = [scene.vertices.reshape(-1, 3), scene.lights.position.reshape(-1, 3)]
-    pts = np.concatenate([p for p in pts if len(p)]) if any(len(p) for p in pts) else np.zeros((1, 3))
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    boxes = [point_bounds(p) for p in (scene.vertices.reshape(-1, 3), scene.lights.position.reshape(-1, 3)) if len(p)]
+    if not boxes:
+        return 1e-3
+    lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
     return max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
 

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from ..geometry.bounds import point_bounds
 from ..scene import LIGHT_KINDS, Scene
 from .light_objects import light_bounds
 from .power import LightSelection, irradiance_per_power
@@ -77,7 +78,7 @@ class LightTreeArrays:
 
 def morton_codes(points: np.ndarray) -> np.ndarray:
     """30-bit Morton codes of (N, 3) points, quantized over their bounding box."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    lo, hi = point_bounds(points)
     q = (points - lo) / np.maximum(hi - lo, 1e-30)
     q = np.clip((q * (1 << MORTON_BITS)).astype(np.int64), 0, (1 << MORTON_BITS) - 1)
     code = np.zeros(len(points), np.int64)

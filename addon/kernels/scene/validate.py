@@ -14,7 +14,7 @@ import numpy as np
 import warp as wp
 
 from ..portable import portable_kernel
-from ..runtime import init_warp
+from ..runtime import init_warp, launch_in_slices
 from .numpy_scene import FACTOR_SOURCES, LIGHT_KINDS, Instances, Lights, Points, Scene, Textures
 
 ABSURD_RADIANCE = 1e12
@@ -29,8 +29,8 @@ MISSING_VERTEX, NON_FINITE, USABLE, UNSURE = 0, 1, 2, 3
 
 @portable_kernel
 def classify_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array(dtype=wp.int32),
-                    out: wp.array(dtype=wp.int32)):
-    i = wp.tid()
+                    first: int, out: wp.array(dtype=wp.int32)):
+    i = first + wp.tid()
     n = vertices.shape[0]
     a = triangles[3 * i]
     b = triangles[3 * i + 1]
@@ -59,15 +59,17 @@ def classify_kernel(vertices: wp.array(dtype=wp.vec3), triangles: wp.array(dtype
 
 def classify_triangles(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(T,) int32 per triangle :data:`MISSING_VERTEX`, :data:`NON_FINITE`, :data:`USABLE` or :data:`UNSURE`:
-    one Warp kernel on the CPU (several times faster than the same checks in numpy: docs/decisions.md)."""
+    one Warp kernel on the CPU, in a slice per core for large meshes (several times faster than the same checks in
+    numpy: docs/decisions.md)."""
     init_warp()
     out = np.empty(len(triangles), np.int32)
     if not len(triangles):
         return out
     v = wp.array(np.ascontiguousarray(vertices, np.float32).reshape(-1, 3), dtype=wp.vec3, device="cpu", copy=False)
     t = wp.array(np.ascontiguousarray(triangles, np.int32).reshape(-1), dtype=wp.int32, device="cpu", copy=False)
-    wp.launch(classify_kernel, len(triangles), [v, t, wp.array(out, dtype=wp.int32, device="cpu", copy=False)],
-              device="cpu")
+    kind = wp.array(out, dtype=wp.int32, device="cpu", copy=False)
+    launch_in_slices(lambda first, count: wp.launch(classify_kernel, count, [v, t, first, kind], device="cpu"),
+                     len(triangles), "cpu")
     return out
 
 
