@@ -10,6 +10,10 @@
 #   tools/device_run.sh widths    the renderer through binary and wide BVHs, per scene (tools/render_npz.py)
 #   tools/device_run.sh compare   growth with triangle count to 1e7 at 1024² (benchmarks/scaling.py), and speed
 #                                 against error against Mitsuba 3 cuda_ad_rgb (benchmarks/gpu_vs_mitsuba.py)
+#   tools/device_run.sh goal2     speed against error against Mitsuba 3 cuda_ad_rgb on every scene (SCENES), with
+#                                 the rays per second of each (benchmarks/gpu_vs_mitsuba.py, 512², 16/64/256 spp,
+#                                 4,096-spp references); Mitsuba and Dr.Jit first unpacked into /tmp/site from
+#                                 .device/p3/mits.tar.xz where it was carried (MITSUBA_SHA256 checks it)
 #   tools/device_run.sh launch    speed per CUDA launch (LAUNCHES; options.CudaLaunch), every scene
 #   tools/device_run.sh traversal our BVH2 and BVH4 traversals against Warp's mesh_query_ray on diffuse rays, per Warp
 #                                 builder and leaf size (experiments/traversal_vs_warp.py)
@@ -47,6 +51,15 @@ compare)
   # shellcheck disable=SC2086
   timeout 300 python3 benchmarks/gpu_vs_mitsuba.py $SCENES --size 512 --spp 16 64 256 --ref-spp 4096 \
     --json "$OUT/gpu_vs_mitsuba.json"
+  ;;
+goal2)
+  if [ -f .device/p3/mits.tar.xz ]; then
+    echo "${MITSUBA_SHA256:?}  .device/p3/mits.tar.xz" | sha256sum -c --quiet && python3 -c \
+      "import tarfile; tarfile.open('.device/p3/mits.tar.xz', 'r:xz').extractall('/tmp/site')"
+  fi
+  # shellcheck disable=SC2086
+  timeout "${GOAL2_LIMIT:-420}" python3 benchmarks/gpu_vs_mitsuba.py $SCENES --size 512 --spp 16 64 256 \
+    --ref-spp 4096 --patterns SOBOL_BURLEY --json "$OUT/gpu_vs_mitsuba.json" 2>&1 | tee "$OUT/goal2.log" | tail -n 40
   ;;
 launch)
   for s in $SCENES; do
