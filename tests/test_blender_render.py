@@ -319,6 +319,50 @@ def test_kernels_compiled_ahead_make_the_first_render_quick(bpy_addon, tmp_path)
     assert took[True] < 1.0 and took[False] > 3 * took[True], took
 
 
+EDITED_RERENDER = SCRIPT_PRELUDE + r"""
+import glob
+scene.warptrace.samples = 2
+cache = os.environ["WARP_CACHE_PATH"]
+bpy.ops.render.render()
+before = set(glob.glob(os.path.join(cache, "*", "wp_*")))
+# The edits of a look-development session, none of which changes what the kernels model: a colour, the
+# light's strength and place, a block and the camera moved, more samples.
+bpy.data.materials["Blocks"].node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.2, 0.5, 0.9, 1)
+bpy.data.materials["Light"].node_tree.nodes["Emission"].inputs["Strength"].default_value *= 2.0
+scene.objects["Light"].location.z -= 0.01
+scene.objects["TallBlock"].location.x += 0.05
+scene.camera.location.y += 0.1
+scene.warptrace.samples = 3
+start = time.perf_counter()
+bpy.ops.render.render()
+print(f"SECOND RENDER TOOK {time.perf_counter() - start:.3f}")
+print(f"MODULES BEFORE {len(before)} COMPILED AFTER THE EDIT {len(set(glob.glob(os.path.join(cache, '*', 'wp_*'))) - before)}")
+"""
+
+
+def test_a_render_after_an_edit_that_keeps_the_features_compiles_nothing(bpy_addon, tmp_path):
+    """The issue-22 rule for a second render: edits that keep the scene's feature set (a material colour, a light's
+    strength and place, objects and the camera moved, the sample count) compile no kernel. In a process of its
+    own with an empty kernel cache and no shipped kernels, so that every module a render needs is compiled by the
+    first render and any compile of the second shows as a new module folder."""
+    import re
+    import subprocess
+    import sys
+
+    from tests.conftest import CORNELL_BLEND, ROOT
+
+    script = EDITED_RERENDER.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
+    env = dict(os.environ, WARP_CACHE_PATH=str(tmp_path / "cache"), WARPTRACE_PORTABLE_KERNELS="")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "Traceback" not in log, log
+    found = re.search(r"MODULES BEFORE (\d+) COMPILED AFTER THE EDIT (\d+)", proc.stdout)
+    assert found, log
+    print("\nMEASURED " + found.group(0) + "; " + re.search(r"SECOND RENDER TOOK [0-9.]+", proc.stdout).group(0))
+    assert int(found.group(1)) > 0, "the first render compiled nothing into the cache: the count would prove nothing"
+    assert int(found.group(2)) == 0, log
+
+
 CANCEL_WHILE_SAMPLING_LARGE = SCRIPT_PRELUDE + r"""
 scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 2560, 1440, 100
 scene.warptrace.samples = 64
