@@ -336,7 +336,8 @@ scene.warptrace.samples = 3
 start = time.perf_counter()
 bpy.ops.render.render()
 print(f"SECOND RENDER TOOK {time.perf_counter() - start:.3f}")
-print(f"MODULES BEFORE {len(before)} COMPILED AFTER THE EDIT {len(set(glob.glob(os.path.join(cache, '*', 'wp_*'))) - before)}")
+after = set(glob.glob(os.path.join(cache, "*", "wp_*")))
+print(f"MODULES BEFORE {len(before)} COMPILED AFTER THE EDIT {len(after - before)}")
 """
 
 
