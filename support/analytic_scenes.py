@@ -1,11 +1,12 @@
-"""Scenes with exact answers, built as numpy :class:`Scene` objects (no Blender needed)."""
+"""Scenes with exact answers, and synthetic ones for measurements (:func:`rock_library`), built as numpy
+:class:`Scene` objects (no Blender needed)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from addon.kernels import Camera, Scene
-from addon.kernels.scene import LIGHT_KINDS, Lights
+from addon.kernels.scene import LIGHT_KINDS, Instances, Lights
 
 
 def uv_sphere(radius: float = 1.0, rings: int = 16, segments: int = 32, inward: bool = False):
@@ -241,3 +242,36 @@ def plane_under_rect_lights(albedo: float = 0.5, size: int = 24) -> tuple[Scene,
         e += lambert_irradiance(pts, np.array([0, 0, 1.0]), rect_corners(c, u, v), 1.0)[:, None] * np.array(le)
     k = PIXEL_POINTS
     return scene, (albedo / np.pi) * e.reshape(size, k, size, k, 3).mean(axis=(1, 3))
+
+
+def rock_library(unique: int = 50, copies: int = 20, rings: int = 70, segments: int = 72, size: int = 96,
+                 seed: int = 0) -> Scene:
+    """A scatter of ``unique`` different rocks (UV spheres of ``rings`` x ``segments``, about 10k triangles at
+    the defaults, each displaced by its own random waves), each instanced ``copies`` times over a 60 m floor
+    under a square lamp: a scene of many mid-sized unique meshes, whose trees' build time the set-up pays."""
+    rng = np.random.default_rng(seed)
+    floor = np.array([[-30, -30, 0], [30, -30, 0], [30, 30, 0], [-30, 30, 0]], np.float32)
+    lamp = np.array([[-3, -3, 12], [3, -3, 12], [3, 3, 12], [-3, 3, 12]], np.float32)
+    meshes = []
+    for _ in range(unique):
+        v, t = uv_sphere(1.0, rings, segments)
+        waves = np.sin((v / np.linalg.norm(v, axis=1, keepdims=True)) @ rng.normal(size=(3, 4)) * 3).sum(axis=1)
+        meshes.append(((v * (1 + 0.04 * waves)[:, None]).astype(np.float32), t.astype(np.int32)))
+    count = unique * copies
+    transforms = np.tile(np.eye(4), (count, 1, 1))
+    transforms[:, :2, 3] = rng.uniform(-25, 25, (count, 2))
+    transforms[:, 2, 3] = 0.8
+    instances = Instances(
+        vertices=np.vstack([v for v, _ in meshes]), triangles=np.vstack([t for _, t in meshes]),
+        triangle_slot=np.zeros(sum(len(t) for _, t in meshes), np.int32),
+        mesh_vertex_start=np.cumsum([0] + [len(v) for v, _ in meshes]),
+        mesh_triangle_start=np.cumsum([0] + [len(t) for _, t in meshes]),
+        instance_mesh=np.repeat(np.arange(unique), copies).astype(np.int32), instance_transform=transforms,
+        instance_material_start=np.arange(count, dtype=np.int32), instance_materials=np.full(count, 2, np.int32),
+        instance_object=np.zeros(count, np.int32))
+    return Scene(width=size, height=size, camera=look_at_camera((0, -40, 25), (0, 0, 0), fov_deg=50),
+                 vertices=np.vstack([floor, lamp]),
+                 triangles=np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6]], np.int32),
+                 triangle_material=np.array([0, 0, 1, 1], np.int32),
+                 material_albedo=[[0.7, 0.7, 0.7], [0, 0, 0], [0.6, 0.5, 0.4]],
+                 material_emission=[[0, 0, 0], [50, 50, 50], [0, 0, 0]], instances=instances)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import warp as wp
 
@@ -13,7 +15,7 @@ from addon.kernels.options import DEFAULT_OPTIONS
 from addon.kernels.render.device_scene import upload_scene
 from addon.kernels.runtime import init_warp
 from addon.kernels.scene import Instances, sanitize_scene
-from support.analytic_scenes import look_at_camera, uv_sphere
+from support.analytic_scenes import look_at_camera, rock_library, uv_sphere
 from support.levers import with_bvh_layout
 from support.stats import assert_agrees
 
@@ -162,3 +164,35 @@ def test_npz_round_trip_and_files_with_corner_normals(tmp_path):
     np.testing.assert_array_equal(images[1], images[0])
     np.testing.assert_allclose(images[2], images[0], rtol=1e-4, atol=1e-6)
     assert not np.allclose(images[0], 0)
+
+
+def test_own_sah_trees_stay_within_their_budget():
+    """build.own_sah_choice: meshes in the options' size range take our own SAH tree by priority (the most
+    instanced first) while their triangles in all stay within the budget; 0 is no limit."""
+    from addon.kernels.geometry.build import own_sah_choice
+    from addon.kernels.options import CPU_BVH
+
+    counts = [500, 12_000, 12_000, 12_000, 30_000, 8_000]  # 500 and 30,000 are outside (1,000, 20,000]
+    priority = [np.inf, 1, 5, 3, 9, 2]
+    budgeted = dataclasses.replace(CPU_BVH, own_sah_budget=25_000)
+    # by priority: 30,000 (out of range), 12,000 (5) taken, 12,000 (3) taken, 8,000 (2) over the budget, 12,000 (1)
+    assert own_sah_choice(counts, priority, budgeted) == [False, False, True, True, False, False]
+    unlimited = dataclasses.replace(CPU_BVH, own_sah_budget=0)
+    assert own_sah_choice(counts, priority, unlimited) == [False, True, True, True, False, True]
+
+
+def test_a_scene_renders_the_same_whichever_meshes_get_our_own_trees():
+    """A rock library (support.analytic_scenes: four unique 3,120-triangle meshes, three copies each) rendered
+    with our own SAH trees for all of them, for the two the budget allows, and for none: the same image to the
+    bit (a tree changes which boxes a ray visits, never which triangle it hits nearest)."""
+    scene = rock_library(4, 3, 40, 40, size=32)
+    cpu = DEFAULT_OPTIONS.cpu_bvh
+    sums = {}
+    for name, change in {"all": dict(own_sah_budget=0), "two": dict(own_sah_budget=7_000),
+                         "none": dict(own_sah_triangles=(0, 0))}.items():
+        options = dataclasses.replace(DEFAULT_OPTIONS, cpu_bvh=dataclasses.replace(cpu, **change))
+        with Renderer(scene, device="cpu", options=options) as r:
+            r.add_samples(4)
+            sums[name] = r.film.sum.numpy().copy()
+    assert sums["all"].mean() > 0
+    assert np.array_equal(sums["all"], sums["two"]) and np.array_equal(sums["all"], sums["none"])

@@ -43,6 +43,11 @@ class BvhOptions:
     own_sah_triangles: tuple[int, int] = (0, 0)
     """Meshes of more than the first and at most the second count of triangles get our own binned-SAH tree
     (geometry/sah.py) instead of Warp's (an empty range: never)."""
+    own_sah_budget: int = 0
+    """Triangles in all that one render's meshes may spend on our own SAH trees, which build about 20× slower
+    than Warp's (geometry/build.own_sah_choice: the flattened mesh first, then the instanced meshes, the most
+    instanced first, each in ``own_sah_triangles``' range taking its turn while the total stays within this;
+    the rest get Warp's tree). 0: no limit."""
     build_in_halves: bool = False
     """Large meshes are built as two halves at once on two threads and joined (where there are two cores)."""
     top_level_leaf_size: int = 1
@@ -61,7 +66,7 @@ class BvhOptions:
 
 
 CPU_BVH = BvhOptions(wide=True, small_mesh_builder="sah", large_mesh_builder="cubql", small_mesh_leaf_size=2,
-                     own_sah_triangles=(1_000, 20_000), build_in_halves=True)
+                     own_sah_triangles=(1_000, 20_000), own_sah_budget=100_000, build_in_halves=True)
 CUDA_BVH = BvhOptions(wide=False)
 
 

@@ -17,15 +17,32 @@ from .sah import build_sah
 from .warp_bvh import build_bvh
 
 
-def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions) -> FlatBvh | WideBvh:
+def own_sah_choice(triangle_counts, priority, options: BvhOptions) -> list[bool]:
+    """Which of one render's meshes (their ``triangle_counts``) get our own SAH tree: those in the options'
+    range, taken in order of ``priority`` (highest first; ties in the given order) while their triangles in all
+    stay within ``options.own_sah_budget``, so that a scene of many mid-sized unique meshes does not spend
+    seconds on trees (docs/decisions.md)."""
+    chosen = [False] * len(triangle_counts)
+    spent = 0
+    for i in np.argsort(-np.asarray(priority, np.float64), kind="stable"):
+        n = int(triangle_counts[i])
+        if options.uses_own_sah(n) and (options.own_sah_budget <= 0 or spent + n <= options.own_sah_budget):
+            chosen[i] = True
+            spent += n
+    return chosen
+
+
+def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions,
+             own_sah: bool | None = None) -> FlatBvh | WideBvh:
     """A mesh's BVH (``indices``: three per triangle into ``points``), binary or, with ``options.wide``,
-    collapsed to a BVH4: our own SAH tree where ``options.uses_own_sah``; large meshes built in two halves at
+    collapsed to a BVH4: our own SAH tree where ``own_sah`` (None: where ``options.uses_own_sah`` for its size;
+    :func:`own_sah_choice` decides for a whole scene); large meshes built in two halves at
     once where ``options.build_in_halves``; otherwise Warp's ``options.builder`` with leaves of
     ``options.leaf_size``. A Warp tree deeper than the traversal's stack is built again by Warp's SAH builder,
     which stops splitting in time."""
     n = indices.shape[0] // 3
     leaf = options.leaf_size(n)
-    if options.uses_own_sah(n):
+    if options.uses_own_sah(n) if own_sah is None else own_sah:
         corners = points.numpy()[indices.numpy().reshape(-1, 3)]
         tree = build_sah(corners.min(axis=1), corners.max(axis=1))
     elif options.build_in_halves and n > options.small_mesh_triangles and cpu_threads() > 1:

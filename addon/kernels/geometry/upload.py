@@ -12,7 +12,7 @@ from ..options import BvhOptions
 from ..runtime import device_array
 from ..scene import Scene
 from .bounds import point_bounds
-from .build import mesh_bvh
+from .build import mesh_bvh, own_sah_choice
 from .bvh import CHILDREN4, NODE, NODE4, FlatBvh, WideBvh, collapse, concatenate, leaf_points
 from .device_geometry import InstanceSet, TriangleBvh
 from .warp_bvh import build_box_bvh
@@ -57,20 +57,25 @@ def upload_geometry(scene: Scene, device: str, options: BvhOptions) -> MeshGeome
     flat = tris.reshape(-1) if len(tris) else np.zeros(3, np.int32)
     points = device_array(verts, wp.vec3, device)
     indices = device_array(flat, wp.int32, device)
-    world_bvh = mesh_bvh(points, indices, options)
+    # Our own SAH trees within the options' budget: the flattened mesh first, then the most instanced meshes.
+    inst = scene.instances
+    own_sah = own_sah_choice([len(tris)] + np.diff(inst.mesh_triangle_start).tolist(),
+                             [np.inf] + np.bincount(inst.instance_mesh, minlength=inst.num_meshes).tolist(), options)
+    world_bvh = mesh_bvh(points, indices, options, own_sah[0])
     smooth = scene.vertex_normals is not None or scene.instances.vertex_normals is not None
     normals = scene.vertex_normals if len(tris) else None
     if normals is None:
         # flat here (and smooth in the instances, or nowhere): zero normals, the triangles' own
         normals = np.zeros((len(verts) if smooth else 1, 3), np.float32)
-    instances, instance_objects = upload_instances(scene, device, smooth, options)
+    instances, instance_objects = upload_instances(scene, device, smooth, options, own_sah[1:])
     return MeshGeometry(upload_triangle_bvh(world_bvh, points, device, indices), points, indices,
                         device_array(normals, wp.vec3, device), instances, instance_objects)
 
 
-def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOptions) -> tuple[InstanceSet, list]:
-    """Each unique mesh's BVH (one TriangleBvh for all), the instance transforms both ways, and a BVH over
-    instance bounds."""
+def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOptions,
+                     own_sah: list[bool]) -> tuple[InstanceSet, list]:
+    """Each unique mesh's BVH (one TriangleBvh for all; ``own_sah``: which get our own SAH tree), the instance
+    transforms both ways, and a BVH over instance bounds."""
     I = scene.instances
     s = InstanceSet()
     keep: list = []
@@ -83,9 +88,9 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
         meshes.append((I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]], t) if len(t) else stand_in)
     trees, corners = [], []
-    for v, t in meshes or [stand_in]:
+    for (v, t), own in zip(meshes, own_sah) if meshes else [(stand_in, False)]:
         points, indices = device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)
-        trees.append(mesh_bvh(points, indices, options))
+        trees.append(mesh_bvh(points, indices, options, own))
         corners.append(leaf_points(points, indices, device_array(trees[-1].leaf_triangles, wp.int32, device)))
     tree, roots = concatenate(trees)
     all_corners = wp.empty(sum(c.shape[0] for c in corners), dtype=wp.vec3, device=device)
