@@ -32,17 +32,15 @@ def own_sah_choice(triangle_counts, priority, options: BvhOptions) -> list[bool]
     return chosen
 
 
-def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions,
-             own_sah: bool | None = None) -> FlatBvh | WideBvh:
+def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions, own_sah: bool) -> FlatBvh | WideBvh:
     """A mesh's BVH (``indices``: three per triangle into ``points``), binary or, with ``options.wide``,
-    collapsed to a BVH4: our own SAH tree where ``own_sah`` (None: where ``options.uses_own_sah`` for its size;
-    :func:`own_sah_choice` decides for a whole scene); large meshes built in two halves at
-    once where ``options.build_in_halves``; otherwise Warp's ``options.builder`` with leaves of
-    ``options.leaf_size``. A Warp tree deeper than the traversal's stack is built again by Warp's SAH builder,
-    which stops splitting in time."""
+    collapsed to a BVH4: our own SAH tree where ``own_sah`` (:func:`own_sah_choice` decides it for a scene's
+    meshes); large meshes built in two halves at once where ``options.build_in_halves``; otherwise Warp's
+    ``options.builder`` with leaves of ``options.leaf_size``. A Warp tree deeper than the traversal's stack is
+    built again by Warp's SAH builder, which stops splitting in time."""
     n = indices.shape[0] // 3
     leaf = options.leaf_size(n)
-    if options.uses_own_sah(n) if own_sah is None else own_sah:
+    if own_sah:
         corners = points.numpy()[indices.numpy().reshape(-1, 3)]
         tree = build_sah(corners.min(axis=1), corners.max(axis=1))
     elif options.build_in_halves and n > options.small_mesh_triangles and cpu_threads() > 1:
