@@ -13,7 +13,7 @@
 #   tools/device_run.sh goal2     speed against error against Mitsuba 3 cuda_ad_rgb on every scene (SCENES), with
 #                                 the rays per second of each (benchmarks/gpu_vs_mitsuba.py, 512², 16/64/256 spp,
 #                                 4,096-spp references); Mitsuba and Dr.Jit first unpacked into /tmp/site from
-#                                 .device/p3/mits.tar.xz where it was carried (MITSUBA_SHA256 checks it)
+#                                 .device/mitsuba/mits.tar.xz where it was carried (MITSUBA_SHA256 checks it)
 #   tools/device_run.sh launch    speed per CUDA launch (LAUNCHES; options.CudaLaunch), every scene
 #   tools/device_run.sh traversal our BVH2 and BVH4 traversals against Warp's mesh_query_ray on diffuse rays, per Warp
 #                                 builder and leaf size (experiments/traversal_vs_warp.py)
@@ -53,9 +53,9 @@ compare)
     --json "$OUT/gpu_vs_mitsuba.json"
   ;;
 goal2)
-  if [ -f .device/p3/mits.tar.xz ]; then
-    echo "${MITSUBA_SHA256:?}  .device/p3/mits.tar.xz" | sha256sum -c --quiet && python3 -c \
-      "import tarfile; tarfile.open('.device/p3/mits.tar.xz', 'r:xz').extractall('/tmp/site')"
+  if [ -f .device/mitsuba/mits.tar.xz ]; then
+    echo "${MITSUBA_SHA256:?}  .device/mitsuba/mits.tar.xz" | sha256sum -c --quiet && python3 -c \
+      "import tarfile; tarfile.open('.device/mitsuba/mits.tar.xz', 'r:xz').extractall('/tmp/site')"
   fi
   # shellcheck disable=SC2086
   timeout "${GOAL2_LIMIT:-420}" python3 benchmarks/gpu_vs_mitsuba.py $SCENES --size 512 --spp 16 64 256 \

@@ -3,11 +3,28 @@
 # WARP_ONLY=1, warp-lang alone, unpacked and xz-compressed: two calls instead of four), tarred and split into
 # parts under .device/p1..pN (ignored), since one call carries at most 64 MiB. Prints the calls, which must follow each other closely
 # (the machine is given back after 30 s idle).
+# With MITSUBA=1: only .device/mitsuba/mits.tar.xz, Mitsuba 3.9.1 and Dr.Jit 1.5.0 unpacked with the cuda_ad_rgb
+# variant alone (33 MB in one part), which `tools/device_run.sh goal2` unpacks into /tmp/site beside warp-lang;
+# it prints the tar's sha256 for MITSUBA_SHA256.
 set -euo pipefail
 root=$(git rev-parse --show-toplevel)
 cd "$root"
 grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/info/exclude
 tmp=$(mktemp -d)
+if [ "${MITSUBA:-0}" = 1 ]; then
+  python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
+    --platform manylinux_2_28_x86_64 -d "$tmp/w" mitsuba==3.9.1 drjit==1.5.0
+  mkdir -p "$tmp/x"
+  for w in "$tmp"/w/*.whl; do python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$w" "$tmp/x"; done
+  # The GPU runs cuda_ad_rgb only: the other variants' modules, the headers and CMake files stay behind.
+  (cd "$tmp/x/mitsuba" && rm -rf llvm_ad_*.so cuda_ad_mono*.so cuda_ad_spectral*.so scalar_mono*.so \
+    scalar_spectral*.so include cmake)
+  mkdir -p .device/mitsuba
+  tar cf - -C "$tmp/x" . | xz -T0 -9 > .device/mitsuba/mits.tar.xz
+  rm -rf "$tmp"
+  echo "MITSUBA_SHA256=$(sha256sum .device/mitsuba/mits.tar.xz | cut -d' ' -f1)"
+  exit 0
+fi
 wheels="warp-lang==1.19.0 mitsuba==3.9.1 drjit==1.5.0"
 [ "${WARP_ONLY:-0}" = 1 ] && wheels="warp-lang==1.19.0"
 # shellcheck disable=SC2086
