@@ -3,13 +3,14 @@ instances' meshes, transforms, material tables and top-level tree, in the struct
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
 
 from ..options import BvhOptions
-from ..runtime import device_array
+from ..runtime import cpu_threads, device_array
 from ..scene import Scene
 from .bounds import point_bounds
 from .build import mesh_bvh, own_sah_choice
@@ -74,8 +75,8 @@ def upload_geometry(scene: Scene, device: str, options: BvhOptions) -> MeshGeome
 
 def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOptions,
                      own_sah: list[bool]) -> tuple[InstanceSet, list]:
-    """Each unique mesh's BVH (one TriangleBvh for all; ``own_sah``: which get our own SAH tree), the instance
-    transforms both ways, and a BVH over instance bounds."""
+    """Each unique mesh's BVH (one TriangleBvh for all; ``own_sah``: which get our own SAH tree; on the CPU built
+    on a thread per core), the instance transforms both ways, and a BVH over instance bounds."""
     I = scene.instances
     s = InstanceSet()
     keep: list = []
@@ -87,11 +88,15 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
     for m in range(I.num_meshes):
         t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
         meshes.append((I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]], t) if len(t) else stand_in)
-    trees, corners = [], []
-    for (v, t), own in zip(meshes, own_sah) if meshes else [(stand_in, False)]:
+    def build(mesh) -> tuple:
+        (v, t), own = mesh
         points, indices = device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)
-        trees.append(mesh_bvh(points, indices, options, own))
-        corners.append(leaf_points(points, indices, device_array(trees[-1].leaf_triangles, wp.int32, device)))
+        tree = mesh_bvh(points, indices, options, own)
+        return tree, leaf_points(points, indices, device_array(tree.leaf_triangles, wp.int32, device))
+
+    work = list(zip(meshes, own_sah)) if meshes else [(stand_in, False)]
+    with ThreadPoolExecutor(cpu_threads() if wp.get_device(device).is_cpu and len(work) > 1 else 1) as pool:
+        trees, corners = (list(x) for x in zip(*pool.map(build, work)))
     tree, roots = concatenate(trees)
     all_corners = wp.empty(sum(c.shape[0] for c in corners), dtype=wp.vec3, device=device)
     for c, start in zip(corners, np.cumsum([0] + [c.shape[0] for c in corners])):
