@@ -14,7 +14,7 @@ from ..runtime import cpu_threads
 from .bounds import point_bounds
 from .bvh import FlatBvh, TreeTooDeep, WideBvh, collapse, join
 from .sah import build_sah
-from .warp_bvh import build_bvh
+from .warp_bvh import build_bvh, triangle_bounds
 
 
 def own_sah_choice(triangle_counts, priority, options: BvhOptions) -> list[bool]:
@@ -41,8 +41,7 @@ def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions, own_sah: 
     n = indices.shape[0] // 3
     leaf = options.leaf_size(n)
     if own_sah:
-        corners = points.numpy()[indices.numpy().reshape(-1, 3)]
-        tree = build_sah(corners.min(axis=1), corners.max(axis=1))
+        tree = build_sah(*(box.numpy() for box in triangle_bounds(points, indices)))
     elif options.build_in_halves and n > options.small_mesh_triangles and cpu_threads() > 1:
         try:
             return build_bvh_in_halves(points, indices.numpy().reshape(-1, 3), options.builder(n), leaf,

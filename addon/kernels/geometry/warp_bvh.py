@@ -88,12 +88,18 @@ def build_bvh(points: wp.array, indices: wp.array, builder: str | None = None,
     """Warp's BVH over the boxes of the triangles (``indices``, three per triangle, into ``points``), built
     on the arrays' device by ``builder`` (None: Warp's default for the device) with leaves of at most
     ``leaf_size`` triangles (None: 4), laid out as a :class:`FlatBvh`."""
+    return build_box_bvh(*triangle_bounds(points, indices), builder, leaf_size)
+
+
+def triangle_bounds(points: wp.array, indices: wp.array) -> tuple[wp.array, wp.array]:
+    """Each triangle's box (``indices``, three per triangle, into ``points``): lowers and uppers, on the arrays'
+    device."""
     device = str(points.device)
     num_triangles = indices.shape[0] // 3
     lowers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     uppers = wp.empty(num_triangles, dtype=wp.vec3, device=device)
     wp.launch(triangle_boxes, num_triangles, [points, indices, lowers, uppers], device=device)
-    return build_box_bvh(lowers, uppers, builder, leaf_size)
+    return lowers, uppers
 
 
 def build_box_bvh(lowers: wp.array, uppers: wp.array, builder: str | None = None,
@@ -190,7 +196,7 @@ def _layout(lo_raw: np.ndarray, hi_raw: np.ndarray, prims: np.ndarray, root: int
         leaf = leaf & seen
     leaves = np.flatnonzero(leaf)
     counts = b[leaves] - a[leaves]
-    if len(leaves) == 0 or counts.min() < 1 or a[leaves].min() < 0 or b[leaves].max() > num_triangles:
+    if len(leaves) == 0 or counts.min() < 1 or b[leaves].max() > num_triangles:
         raise RuntimeError(LAYOUT_ERROR)
     # The leaves' slot ranges [a, b) must cover every slot once (how many ranges cover each slot: the running
     # sum of +1 at each start and -1 at each end), and the slots hold every triangle once.
