@@ -12,7 +12,8 @@ from addon.kernels.runtime import init_warp
 from support.cuda_cubin import kernel_resources, resident_warps
 
 # Kernels that between them switch on every feature (depth of field and orthographic exclude each other; the
-# wide BVH, the CPU's, is compiled for CUDA too, with and without instances, so that it can be measured there).
+# wide BVH, the CPU's, is compiled for CUDA too, with and without instances, so that it can be measured there;
+# issue 21's ray visibility, holdouts and data passes together with points and a transparent film).
 FEATURE_SETS = {
     "lens_instances_power": Features(dof=True, transparent=True, smooth_normals=True, light_objects=True,
                                      hittable_lights=True, suns=True, instances=True),
@@ -22,6 +23,9 @@ FEATURE_SETS = {
                                wide_bvh=True),
     "textures_environment_points": Features(smooth_normals=True, light_objects=True, instances=True, textures=True,
                                             points=True, environment=True, environment_nee=True),
+    "passes_visibility_holdout": Features(smooth_normals=True, light_objects=True, hittable_lights=True,
+                                          instances=True, split_lights=True, visibility=True, holdout=True,
+                                          data_passes=True, points=True, transparent=True),
 }
 
 
