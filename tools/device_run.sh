@@ -14,6 +14,8 @@
 #                                 the rays per second of each (benchmarks/gpu_vs_mitsuba.py, 512², 16/64/256 spp,
 #                                 4,096-spp references); Mitsuba and Dr.Jit first unpacked into /tmp/site from
 #                                 .device/mitsuba/mits.tar.xz where it was carried (MITSUBA_SHA256 checks it)
+#   tools/device_run.sh builders  the renderer through the trees of each Warp builder (BUILDERS, default lbvh
+#                                 cubql: CUDA's default and the CPU's choice for large meshes), per scene
 #   tools/device_run.sh launch    speed per CUDA launch (LAUNCHES; options.CudaLaunch), every scene
 #   tools/device_run.sh traversal our BVH2 and BVH4 traversals against Warp's mesh_query_ray on diffuse rays, per Warp
 #                                 builder and leaf size (experiments/traversal_vs_warp.py)
@@ -60,6 +62,13 @@ goal2)
   # shellcheck disable=SC2086
   timeout "${GOAL2_LIMIT:-420}" python3 benchmarks/gpu_vs_mitsuba.py $SCENES --size 512 --spp 16 64 256 \
     --ref-spp 4096 --patterns SOBOL_BURLEY --json "$OUT/gpu_vs_mitsuba.json" 2>&1 | tee "$OUT/goal2.log" | tail -n 40
+  ;;
+builders)
+  for s in $SCENES; do
+    # shellcheck disable=SC2086
+    timeout "${RENDER_LIMIT:-150}" python3 tools/render_npz.py "$s" --device cuda:0 --samples 256 --size 1024 \
+      --builder ${BUILDERS:-lbvh cubql} --json "$OUT/builders.jsonl" 2>&1 | grep -E "samples/s|Error"
+  done
   ;;
 launch)
   for s in $SCENES; do
