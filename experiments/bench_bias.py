@@ -27,7 +27,7 @@ sys.path.insert(0, ROOT)
 
 from addon.kernels import Renderer  # noqa: E402
 from experiments.levers import export  # noqa: E402
-from support.metrics import read_reference, rel_mse  # noqa: E402
+from support.metrics import read_reference, reference_share, rel_mse  # noqa: E402
 
 SCENES = ["cornell", "sun_room", "million", "instanced", "many_lights"]
 
@@ -48,8 +48,8 @@ def main() -> None:
                 r.add_samples(args.spp)
                 images.append(r.film.mean()[::-1, :, :3].astype(np.float64))
         errors = np.array([rel_mse(img, ref, ref_var) for img in images])
-        weight = 1.0 / (ref.astype(np.float64) ** 2 + 0.01)
-        noise = float(np.mean(np.var(np.stack(images), axis=0, ddof=1) * weight))
+        # One render's variance under relMSE's weights, as the reference's own share is taken.
+        noise = reference_share(ref, np.var(np.stack(images), axis=0, ddof=1))
         excess = float(errors.mean() - noise)
         excess_se = float(errors.std(ddof=1) / np.sqrt(len(errors))) if len(errors) > 1 else float("nan")
         row = {"scene": name, "spp": args.spp, "seeds": args.seeds, "bounces": bounces,
