@@ -11,11 +11,19 @@ root=$(git rev-parse --show-toplevel)
 cd "$root"
 grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/info/exclude
 tmp=$(mktemp -d)
-if [ "${MITSUBA:-0}" = 1 ]; then
+# The wheels for the GPU machine's Python 3.12, into $tmp/w; unpack WHEEL... into $tmp/x (a py3-none wheel
+# unpacked is installed).
+download() {
   python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
-    --platform manylinux_2_28_x86_64 -d "$tmp/w" mitsuba==3.9.1 drjit==1.5.0
+    --platform manylinux_2_28_x86_64 -d "$tmp/w" "$@"
+}
+unpack() {
   mkdir -p "$tmp/x"
-  for w in "$tmp"/w/*.whl; do python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$w" "$tmp/x"; done
+  for w in "$@"; do python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$w" "$tmp/x"; done
+}
+if [ "${MITSUBA:-0}" = 1 ]; then
+  download mitsuba==3.9.1 drjit==1.5.0
+  unpack "$tmp"/w/*.whl
   # The GPU runs cuda_ad_rgb only: the other variants' modules, the headers and CMake files stay behind.
   (cd "$tmp/x/mitsuba" && rm -rf llvm_ad_*.so cuda_ad_mono*.so cuda_ad_spectral*.so scalar_mono*.so \
     scalar_spectral*.so include cmake)
@@ -28,14 +36,12 @@ fi
 wheels="warp-lang==1.19.0 mitsuba==3.9.1 drjit==1.5.0"
 [ "${WARP_ONLY:-0}" = 1 ] && wheels="warp-lang==1.19.0"
 # shellcheck disable=SC2086
-python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
-  --platform manylinux_2_28_x86_64 -d "$tmp/w" $wheels
+download $wheels
 if [ "${WARP_ONLY:-0}" = 1 ]; then
   # warp-lang alone: its files unpacked (the wheel is py3-none, so unpacking is installing), less its examples
   # and tests, as an xz tar: 102 MB in two parts instead of 149 MB in three. Extracted with Python's tarfile
   # into /tmp/site (the GPU machine may lack the xz tool).
-  mkdir -p "$tmp/x"
-  python3 -c "import sys, zipfile; zipfile.ZipFile(sys.argv[1]).extractall(sys.argv[2])" "$tmp"/w/warp_lang-*.whl "$tmp/x"
+  unpack "$tmp"/w/warp_lang-*.whl
   rm -rf "$tmp/x/warp/examples" "$tmp/x/warp/tests"
   tar cf - -C "$tmp/x" . | xz -T0 -6 > "$tmp/wheels.tar"
   install="python3 -c \\\"import tarfile; tarfile.open('/tmp/w.tar', 'r:xz').extractall('/tmp/site')\\\""
@@ -53,6 +59,5 @@ echo "  1. run(carry=[\".device/p1\"], command=\"mkdir -p /tmp/parts && cp .devi
 for ((i = 2; i < n; i++)); do
   echo "  $i. run(carry=[\".device/p$i\"], command=\"cp .device/p$i/part.* /tmp/parts/\")"
 done
-echo "  $n. run(carry=[\".device/p$n\", \".gpu/wheels\"], command=\"cp .device/p$n/part.* /tmp/parts/ && cat /tmp/parts/part.* > /tmp/w.tar && echo '$sum  /tmp/w.tar' | sha256sum -c --quiet && $install && bash tools/device_run.sh tests\")"
-echo "  $((n + 1)). run(carry=[\".gpu\"], command=\"bash tools/device_run.sh bench\")"
-echo "  $((n + 2)). run(carry=[\".gpu\"], command=\"bash tools/device_run.sh compare\")"
+echo "  $n. run(carry=[\".device/p$n\", \".gpu\"], command=\"cp .device/p$n/part.* /tmp/parts/ && cat /tmp/parts/part.* > /tmp/w.tar && echo '$sum  /tmp/w.tar' | sha256sum -c --quiet && $install && bash tools/device_run.sh tests\")"
+echo "  $((n + 1)). run(carry=[\".device/mitsuba\", \".gpu\", \".gpu-big\"], command=\"MITSUBA_SHA256=... bash tools/device_run.sh goal2\") (MITSUBA=1 makes the tar and prints its sha256), or any other mode of tools/device_run.sh"
