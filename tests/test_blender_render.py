@@ -215,6 +215,12 @@ scene.render.filepath = OUT
 scene.render.image_settings.file_format = "PNG"
 if DELAY == -1:
     scene.warptrace.samples = 2
+elif DELAY == "import":  # Ctrl+C while the engine imports its renderer (a first render on a clean install)
+    class InterruptTheImport:
+        def find_spec(self, name, path=None, target=None):
+            if name == "addon.engine.final_render":
+                os.kill(os.getpid(), signal.SIGINT)
+    sys.meta_path.insert(0, InterruptTheImport())
 else:  # Ctrl+C from the terminal, DELAY seconds after Blender hands the render to the engine
     bpy.app.handlers.render_pre.append(
         lambda *args: threading.Timer(DELAY, lambda: os.kill(os.getpid(), signal.SIGINT)).start())
@@ -226,8 +232,9 @@ print("RENDER RETURNED")
 def test_ctrl_c_in_the_bpy_module_cancels_and_keeps_the_image(bpy_addon, tmp_path):
     """SIGINT while bpy.ops.render.render samples (a script run in a terminal, Ctrl+C) ends the render as Esc
     does: the call returns, the partial image is written and the report says cancelled, with no
-    KeyboardInterrupt traceback (without final_render.interrupt_stops it fails: the interrupt breaks off the
-    pass instead)."""
+    KeyboardInterrupt traceback; so does one while the engine imports its renderer (without
+    interrupt.interrupt_stops, in place before that import, it fails: the interrupt breaks off the pass or the
+    import instead)."""
     import subprocess
     import sys
 
@@ -245,9 +252,14 @@ def test_ctrl_c_in_the_bpy_module_cancels_and_keeps_the_image(bpy_addon, tmp_pat
     run(-1, tmp_path / "warm.png")  # compiles the kernels if they are not cached yet
     log = run(2.0, tmp_path / "partial.png")
     assert "(cancelled)" in log and (tmp_path / "partial.png").exists(), log
+    # Before the renderer is imported (without the handler in place first, a KeyboardInterrupt traceback).
+    log = run("import", tmp_path / "early.png")
+    assert "cancelled before the first sample" in log, log
 
 
 CANCEL_WHILE_COMPILING = SCRIPT_PRELUDE + r"""
+from addon.engine import final_render  # imported ahead, so that the stop lands in the compile (a clean clone's
+# first imports take over a second; a stop in them: test_ctrl_c_in_the_bpy_module_cancels_and_keeps_the_image)
 scene.warptrace.samples = 2
 signalled = []
 def interrupt():

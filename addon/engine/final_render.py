@@ -7,10 +7,8 @@ problem becomes a message through ``RenderEngine.report``.
 
 from __future__ import annotations
 
-import signal
 import threading
 import traceback
-from contextlib import contextmanager
 
 from ..kernels import describe_device, render_progressive
 from ..kernels.geometry.persistent import GeometryCache
@@ -33,13 +31,11 @@ last_render: dict = {}
 """Samples, seconds, device and stop reason of the last render in this Blender session (for scripts)."""
 
 
-def render(engine, depsgraph) -> None:
-    interrupted = threading.Event()
+def render(engine, depsgraph, interrupted: threading.Event) -> None:
+    """Renders, stopped by Esc (``test_break``) or by ``interrupted``, which a Ctrl+C sets (the engine puts
+    interrupt.interrupt_stops in place before it imports this module)."""
     try:
-        with interrupt_stops(interrupted):
-            _render(engine, depsgraph, lambda: interrupted.is_set() or engine.test_break())
-    except KeyboardInterrupt:  # a Ctrl+C that came before the handler above was in place: a cancel all the same
-        engine.report({"INFO"}, "Warp Trace: cancelled (Ctrl+C)")
+        _render(engine, depsgraph, lambda: interrupted.is_set() or engine.test_break())
     except Exception as e:  # never take Blender down: say what went wrong
         traceback.print_exc()
         engine.report({"ERROR"}, f"Warp Trace: render failed: {type(e).__name__}: {e}")
@@ -189,24 +185,6 @@ def persistent_geometry(engine, keep: bool) -> GeometryCache | None:
     if cache is None:
         cache = engine.warptrace_geometry = GeometryCache()
     return cache
-
-
-@contextmanager
-def interrupt_stops(flag: threading.Event):
-    """While it is in effect, SIGINT (Ctrl+C in the terminal of a script that renders through the bpy module)
-    sets ``flag``, which stops the render as Esc does (the partial image kept), instead of raising
-    KeyboardInterrupt in the middle of a pass. Only where Python's own handler is in place and this is the main
-    thread: Blender's executable has a handler of its own (in background mode it sets the break flag that
-    ``engine.test_break`` reads), which is left alone."""
-    if threading.current_thread() is not threading.main_thread() \
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: flag.set())
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def stats_line(progress, samples: int, device_name: str, warnings: int = 0) -> str:

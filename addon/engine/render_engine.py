@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+import threading
 
 import bpy
 
+from .interrupt import interrupt_stops
 from .passes import register_passes
 from .ui import ENGINE_ID
 
@@ -51,9 +53,14 @@ class WarptraceRenderEngine(bpy.types.RenderEngine):
         if message is not None:
             self.report({"ERROR"}, message)
             return
-        from . import final_render
+        interrupted = threading.Event()
+        try:
+            with interrupt_stops(interrupted):  # from before the import: a first one (warp-lang's) takes seconds
+                from . import final_render
 
-        final_render.render(self, depsgraph)
+                final_render.render(self, depsgraph, interrupted)
+        except KeyboardInterrupt:  # a Ctrl+C that came before the handler was in place: a cancel all the same
+            self.report({"INFO"}, "Warp Trace: cancelled (Ctrl+C)")
 
     def view_update(self, context, depsgraph):
         message = missing_warp_message()
