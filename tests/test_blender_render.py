@@ -197,6 +197,9 @@ def test_stats_line_says_remaining_time_memory_and_warnings(bpy_addon):
 
 SCRIPT_PRELUDE = r"""
 import os, sys, threading, time, signal
+# Ctrl+C as a terminal delivers it: a job that a shell starts in the background inherits SIGINT ignored, and
+# Python then keeps it so, which would hide what the stop tests below look for.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sys.path.insert(0, ROOT)
 import bpy
 import addon
@@ -389,7 +392,7 @@ sampling = final_render.render_progressive
 def interrupt_while_sampling(*args, **kwargs):  # the signal DELAY s into sampling, whatever the set-up took
     threading.Timer(DELAY, interrupt).start()
     return sampling(*args, **kwargs)
-if DELAY is None:  # a small render that compiles the kernels, if the cache is cold
+if DELAY == -1:  # a small render that compiles the kernels, if the cache is cold
     scene.render.resolution_percentage, scene.warptrace.samples = 5, 1
 else:
     final_render.render_progressive = interrupt_while_sampling
@@ -414,13 +417,13 @@ def test_esc_while_a_large_frame_samples_acts_at_once(bpy_addon, tmp_path):
     # and Blender's own end of the render (0.24-0.44 s on this VM), which a busy machine stretches: a second
     # stop is timed where the first took longer than half a second, and the faster one counts.
     took = []
-    for delay in (None, 1.5, 1.5):
+    for delay in (-1, 1.5, 1.5):
         script = (CANCEL_WHILE_SAMPLING_LARGE.replace("ROOT", repr(ROOT)).replace("CORNELL", repr(CORNELL_BLEND))
                   .replace("DELAY", repr(delay)))
         proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
         log = proc.stdout + proc.stderr
         assert proc.returncode == 0 and "Traceback" not in log, log
-        if delay is not None:
+        if delay != -1:
             assert "(cancelled)" in log, log  # stopped while sampling, with samples kept
             took.append(float(re.search(r"CANCEL TOOK ([0-9.]+)", proc.stdout).group(1)))
             if took[-1] <= 0.5:
