@@ -324,7 +324,8 @@ def summary(results: dict) -> str:
         pixels = st["width"] * st["height"]
         sps = np.median([pixels * r["mean_pixel_spp"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
         rps = np.median([r["rays"] / r["trace_seconds"] for r in runs]) / 1e6 if runs else None
-        lines.append(f"| {name} | {st['triangles_drawn']:,} | {st['export_s']:.2f} | {st['sanitize_bvh_upload_s']:.2f} | "
+        lines.append(f"| {name} | {st['triangles_drawn']:,} | {st['export_s']:.2f} | "
+                     f"{st['sanitize_bvh_upload_s']:.2f} | "
                      f"{fmt(st.get('first_pixel_cold_s'), '{:.2f}')}"
                      f"{' (portable)' if st.get('first_pixel_cold_build') == 'portable' else ''} / "
                      f"{fmt(st.get('first_pixel_warm_s'), '{:.2f}')} | "
@@ -352,7 +353,8 @@ def plot(results: dict, path: str) -> None:
     fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False)
     for ax, name in zip(axes[0], names):
         for who, variant, style in (("warptrace", "adaptive", "o-"), ("warptrace", "plain", "o:"),
-                                    ("cycles", "adaptive", "s-"), ("cycles", "plain", "s:"), ("mitsuba", "plain", "^-")):
+                                    ("cycles", "adaptive", "s-"), ("cycles", "plain", "s:"),
+                                    ("mitsuba", "plain", "^-")):
             runs = [r for r in results["scenes"][name]["runs"] if r["renderer"] == who and r.get("variant") == variant]
             if runs:
                 label = who if who == "mitsuba" else f"{who} ({variant})"

@@ -1,9 +1,10 @@
 """One χ² goodness-of-fit harness for every direction sampler (after Mitsuba 3's ``ChiSquareTest``).
 
-Directions are binned on the sphere in equal-solid-angle cells (cos θ by φ, an odd number of φ cells so
-that no symmetry of the sampler hides in the grid); the expected count of each cell is the pdf integrated over
-it by a midpoint rule on a sub-grid, refined where an edge of the pdf's support crosses the cell; cells expecting fewer than 5 samples are pooled; the p-value of
-Pearson's statistic is compared with a significance level corrected for the number of tests (Šidák).
+Directions are binned on the sphere in equal-solid-angle cells (cos θ by φ, an odd number of φ cells so that no
+symmetry of the sampler hides in the grid); the expected count of each cell is the pdf integrated over it by a
+midpoint rule on a sub-grid, refined where an edge of the pdf's support crosses the cell; cells expecting fewer than
+5 samples are pooled; the p-value of Pearson's statistic is compared with a significance level corrected for the
+number of tests (Šidák).
 """
 
 from __future__ import annotations

@@ -39,8 +39,9 @@ def test_emitter_over_a_plane(device, light):
     z = z_regions_against_exact(mean, var, expected[..., None])
     crit = z_critical(2 * len(z) * 3)  # two lights in this family
     bad = {k: v.round(2) for k, v in z.items() if np.any(np.abs(v) > crit)}
-    print(f"\nMEASURED {light} light over a plane on {device}: image {(mean.mean() / expected.mean() - 1) * 100:+.2f} % "
-          f"vs exact, max region |z| {max(np.abs(v).max() for v in z.values()):.2f} (threshold {crit:.2f})")
+    print(f"\nMEASURED {light} light over a plane on {device}: "
+          f"image {(mean.mean() / expected.mean() - 1) * 100:+.2f} % vs exact, "
+          f"max region |z| {max(np.abs(v).max() for v in z.values()):.2f} (threshold {crit:.2f})")
     assert not bad, f"{light}: {bad}; image mean {mean.mean():.5f} vs exact {expected.mean():.5f}"
     # The test's power: the image mean's threshold must lie within DETECTABLE_BIAS of the exact mean, so that a
     # light that far off would fail the z-test above rather than pass in the noise.
@@ -107,7 +108,8 @@ def test_long_accumulation_does_not_drift(device):
     with Renderer(furnace(0.5, 1.0, size=2), device=device, max_bounces=64) as r:
         render_progressive(r, samples=65536)
         z = z_against_exact(r.film.mean(), r.film.variance_of_mean(), [2.0] * 3)
-        print(f"\nMEASURED 65,536 samples on {device}: furnace {r.film.mean().mean():.6f} vs 2, |z| {np.abs(z).max():.2f}")
+        print(f"\nMEASURED 65,536 samples on {device}: furnace {r.film.mean().mean():.6f} vs 2, "
+              f"|z| {np.abs(z).max():.2f}")
     assert np.all(np.abs(z) < z_critical(3)), z
 
 

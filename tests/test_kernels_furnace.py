@@ -35,7 +35,8 @@ def test_furnace(device, rho, max_bounces):
     z = z_against_exact(mean, var, [expected] * 3)
     print(f"\nMEASURED furnace ρ={rho} N={n} on {device}: {mean.mean():.5f} vs {expected:.5f} "
           f"({(mean.mean() / expected - 1) * 100:+.3f} %), max |z| {np.abs(z).max():.2f}")
-    assert np.all(np.abs(z) < z_critical(NUM_TESTS)), f"ρ={rho} N={n}: mean {mean.mean():.5f}, expected {expected:.5f}, z {z}"
+    assert np.all(np.abs(z) < z_critical(NUM_TESTS)), \
+        f"ρ={rho} N={n}: mean {mean.mean():.5f}, expected {expected:.5f}, z {z}"
 
 
 def test_furnace_within_one_percent(device):

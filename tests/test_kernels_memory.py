@@ -42,7 +42,8 @@ def test_fifty_renders_do_not_grow_memory(device):
     for _ in range(45):
         one_render()
     grown = device_bytes(device) - before
-    print(f"\nMEASURED 45 renders on {device}: memory grew by {grown / 1e6:.2f} MB (one film is {film_bytes / 1e6:.1f} MB)")
+    print(f"\nMEASURED 45 renders on {device}: memory grew by {grown / 1e6:.2f} MB "
+          f"(one film is {film_bytes / 1e6:.1f} MB)")
     # Leaking a quarter of a film per render would grow by 45/4 films; allow less than that.
     assert grown < 45 * film_bytes / 4, f"memory grew by {grown / 1e6:.1f} MB over 45 renders on {device}"
 

@@ -1,5 +1,5 @@
-"""The Owen-scrambled Sobol sampler (addon/kernels/sampling/patterns.py, sobol.py): its net properties, which make it worth having,
-and its uniformity and independence across pixels and blocks, which keep the renderer unbiased.
+"""The Owen-scrambled Sobol sampler (addon/kernels/sampling/patterns.py, sobol.py): its net properties, which make it
+worth having, and its uniformity and independence across pixels and blocks, which keep the renderer unbiased.
 
 Exact properties are checked exactly; statistical ones with tolerances from the estimator's own standard
 error (5 sigma) or a chi-square test at p = 1e-4, as in Mitsuba's sampler tests."""
@@ -30,7 +30,8 @@ def _points(tables: wp.array(dtype=wp.uint32), seed: int, pixels: int, first: in
 def points(seed=0, pixels=1, first=0, samples=256, block=0) -> np.ndarray:
     """(pixels, samples, 4) points of one block."""
     out = wp.zeros(pixels * samples, dtype=wp.vec4, device="cpu")
-    wp.launch(_points, pixels * samples, inputs=[sobol_table_array("cpu"), seed, pixels, first, samples, block, out], device="cpu")
+    wp.launch(_points, pixels * samples, inputs=[sobol_table_array("cpu"), seed, pixels, first, samples, block, out],
+              device="cpu")
     return out.numpy().reshape(pixels, samples, 4).astype(np.float64)
 
 
@@ -88,7 +89,8 @@ def test_blocks_and_pixels_are_uncorrelated():
         assert abs(np.corrcoef(a[:-1, d], a[1:, d])[0, 1]) < 5 / np.sqrt(n)
     many = points(seed=5, pixels=64, samples=256, block=4)
     for d in range(4):
-        assert abs(np.corrcoef(many[:, :, d].reshape(-1), many[:, :, (d + 1) % 4].reshape(-1))[0, 1]) < 5 / np.sqrt(many[:, :, 0].size)
+        correlation = np.corrcoef(many[:, :, d].reshape(-1), many[:, :, (d + 1) % 4].reshape(-1))[0, 1]
+        assert abs(correlation) < 5 / np.sqrt(many[:, :, 0].size)
 
 
 def test_integrates_a_smooth_function_faster_than_random():

@@ -171,7 +171,8 @@ def test_emissive_triangle_sampling_matches_its_solid_angle_pdf(device):
     expected = expected_counts(eval_light_pdf, [mesh.id, p], [pmf, area_arr], device)
     assert abs(expected.sum() / N_SAMPLES - 1) < PDF_INTEGRAL, "the solid-angle pdf does not integrate to 1"
     passed, p_value, text = chi2_test(observed_counts(out), expected, NUM_TESTS)
-    print(f"\nMEASURED χ² emissive triangles (solid angle) on {device}: {text}; pdf integrates to {expected.sum() / N_SAMPLES:.5f}")
+    print(f"\nMEASURED χ² emissive triangles (solid angle) on {device}: {text}; "
+          f"pdf integrates to {expected.sum() / N_SAMPLES:.5f}")
     assert passed, text
 
 

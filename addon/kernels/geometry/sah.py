@@ -2,10 +2,10 @@
 
 Warp's CPU SAH builder leaves trees that our traversal walks slower than a full binned SAH tree does
 (docs/decisions.md: options.BvhOptions.own_sah_triangles). This builder is the textbook one (Wald, "On fast
-Construction of SAH-based Bounding Volume Hierarchies", 2007): at each node the triangles' centroids go into BINS bins along each axis, the plane between
-two bins with the lowest surface-area cost is the split, and a small node becomes a leaf where splitting costs
-more than testing its triangles. All the nodes of one level are split at once, as segments of one permutation
-of the triangles, with whole-array numpy: no loop over nodes.
+Construction of SAH-based Bounding Volume Hierarchies", 2007): at each node the triangles' centroids go into BINS
+bins along each axis, the plane between two bins with the lowest surface-area cost is the split, and a small node
+becomes a leaf where splitting costs more than testing its triangles. All the nodes of one level are split at once,
+as segments of one permutation of the triangles, with whole-array numpy: no loop over nodes.
 """
 
 from __future__ import annotations

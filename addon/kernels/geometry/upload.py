@@ -77,7 +77,7 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
                      own_sah: list[bool]) -> tuple[InstanceSet, list]:
     """Each unique mesh's BVH (one TriangleBvh for all; ``own_sah``: which get our own SAH tree; on the CPU built
     on a thread per core), the instance transforms both ways, and a BVH over instance bounds."""
-    I = scene.instances
+    instances = scene.instances
     s = InstanceSet()
     keep: list = []
 
@@ -85,9 +85,10 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
     # all, one stand-in tree that nothing reaches (the top level is empty).
     stand_in = (np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.int32))
     meshes = []
-    for m in range(I.num_meshes):
-        t = I.triangles[I.mesh_triangle_start[m]:I.mesh_triangle_start[m + 1]]
-        meshes.append((I.vertices[I.mesh_vertex_start[m]:I.mesh_vertex_start[m + 1]], t) if len(t) else stand_in)
+    for m in range(instances.num_meshes):
+        t = instances.triangles[instances.mesh_triangle_start[m]:instances.mesh_triangle_start[m + 1]]
+        v = instances.vertices[instances.mesh_vertex_start[m]:instances.mesh_vertex_start[m + 1]]
+        meshes.append((v, t) if len(t) else stand_in)
     def build(mesh) -> tuple:
         (v, t), own = mesh
         points, indices = device_array(v, wp.vec3, device), device_array(t.reshape(-1), wp.int32, device)
@@ -101,32 +102,32 @@ def upload_instances(scene: Scene, device: str, smooth: bool, options: BvhOption
     all_corners = wp.empty(sum(c.shape[0] for c in corners), dtype=wp.vec3, device=device)
     for c, start in zip(corners, np.cumsum([0] + [c.shape[0] for c in corners])):
         wp.copy(all_corners, c, dest_offset=int(start))
-    s.count = len(I)
+    s.count = len(instances)
     s.bvh = upload_triangle_bvh(tree, all_corners, device)
     s.mesh_root = device_array(roots, wp.int32, device)
-    s.mesh_triangle_start = device_array(I.mesh_triangle_start[:-1].astype(np.int32), wp.int32, device)
-    s.instance_mesh = device_array(I.instance_mesh, wp.int32, device)
-    to_world = I.instance_transform.astype(np.float64)
-    to_object = np.linalg.inv(to_world) if len(I) else np.zeros((0, 4, 4))
+    s.mesh_triangle_start = device_array(instances.mesh_triangle_start[:-1].astype(np.int32), wp.int32, device)
+    s.instance_mesh = device_array(instances.instance_mesh, wp.int32, device)
+    to_world = instances.instance_transform.astype(np.float64)
+    to_object = np.linalg.inv(to_world) if len(instances) else np.zeros((0, 4, 4))
     s.to_world = device_array(to_world.astype(np.float32), wp.mat44, device)
     s.to_object = device_array(to_object.astype(np.float32), wp.mat44, device)
-    s.material_start = device_array(I.instance_material_start, wp.int32, device)
-    s.materials = device_array(I.instance_materials, wp.int32, device)
-    s.triangle_slot = device_array(I.triangle_slot, wp.int32, device)
-    normals = I.vertex_normals
+    s.material_start = device_array(instances.instance_material_start, wp.int32, device)
+    s.materials = device_array(instances.instance_materials, wp.int32, device)
+    s.triangle_slot = device_array(instances.triangle_slot, wp.int32, device)
+    normals = instances.vertex_normals
     if normals is None:
-        normals = np.zeros((len(I.vertices) if smooth else 1, 3), np.float32)
+        normals = np.zeros((len(instances.vertices) if smooth else 1, 3), np.float32)
     s.vertex_normals = device_array(normals, wp.vec3, device)
     if smooth:  # each triangle's vertices among all meshes' (the normals' numbering)
-        mesh_of_triangle = np.repeat(np.arange(I.num_meshes), np.diff(I.mesh_triangle_start))
-        vertex_start = I.mesh_vertex_start[:-1].astype(np.int32)[mesh_of_triangle]
-        s.indices = device_array((I.triangles + vertex_start[:, None]).reshape(-1), wp.int32, device)
+        mesh_of_triangle = np.repeat(np.arange(instances.num_meshes), np.diff(instances.mesh_triangle_start))
+        vertex_start = instances.mesh_vertex_start[:-1].astype(np.int32)[mesh_of_triangle]
+        s.indices = device_array((instances.triangles + vertex_start[:, None]).reshape(-1), wp.int32, device)
     else:
         s.indices = wp.zeros(1, dtype=wp.int32, device=device)
     # Instance bounds: the 8 corners of each mesh's box, transformed (float64), padded by a relative margin.
-    if len(I):
+    if len(instances):
         lowers, uppers = (np.array(corner) for corner in zip(*(point_bounds(v) for v, _ in meshes)))
-        lo, hi = lowers[I.instance_mesh], uppers[I.instance_mesh]
+        lo, hi = lowers[instances.instance_mesh], uppers[instances.instance_mesh]
         corners = np.stack([np.where(np.array([(k >> j) & 1 for j in range(3)], bool), hi, lo) for k in range(8)], 1)
         world = corners @ to_world[:, :3, :3].transpose(0, 2, 1) + to_world[:, None, :3, 3]
         wlo, whi = world.min(axis=1), world.max(axis=1)
