@@ -47,7 +47,7 @@ def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
     if builder == "halves":
         tree = build_bvh_in_halves(points, t, "sah", leaf_size, wide)
-    elif builder == "numpy_sah":  # our own (sah.py), for the CPU's mid-sized meshes
+    elif builder == "own_sah":  # our own (sah.py), for the CPU's mid-sized meshes
         corners = v[t]
         tree = build_sah(corners.min(axis=1), corners.max(axis=1))
         tree = collapse(tree) if wide else tree
@@ -128,7 +128,7 @@ def rays_at_centroids(v: np.ndarray, t: np.ndarray, count: int, seed: int):
 
 def builders_for(device: str) -> list[str | None]:
     if device == "cpu":
-        return [None, "sah", "median", "cubql", "halves", "numpy_sah"]
+        return [None, "sah", "median", "cubql", "halves", "own_sah"]
     return [None, "lbvh", "sah", "cubql"]
 
 
@@ -291,3 +291,85 @@ def test_a_tree_read_wrong_fails_loudly():
         with pytest.raises(RuntimeError, match="layout"):
             bvh_module._layout(lower, upper, slots, root, len(t), head.max_depth)
             pytest.fail(f"{name}: laid out without complaint")
+
+
+
+def binned_sah_costs(lo: np.ndarray, hi: np.ndarray, bins: int) -> np.ndarray:
+    """(3, bins - 1) the SAH cost (half-areas of the two sides' boxes times their counts, float64; inf where a
+    side is empty) of each plane between centroid bins along each axis, written out plainly for one node."""
+    c = 0.5 * (lo.astype(np.float64) + hi)
+    c_lo, span = c.min(axis=0), np.ptp(c, axis=0)
+    costs = np.full((3, bins - 1), np.inf)
+    for axis in range(3):
+        if span[axis] <= 0:
+            continue
+        b = np.minimum(((c[:, axis] - c_lo[axis]) * bins / span[axis]).astype(int), bins - 1)
+        for p in range(bins - 1):
+            left = b <= p
+            if left.any() and not left.all():
+                costs[axis, p] = sum(box_half_area(lo[side], hi[side]) * side.sum() for side in (left, ~left))
+    return costs
+
+
+def box_half_area(lo: np.ndarray, hi: np.ndarray) -> float:
+    d = hi.max(axis=0).astype(np.float64) - lo.min(axis=0)
+    return d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+
+
+@pytest.mark.parametrize("case", ["random", "grid", "one_point"])
+def test_own_sah_tree_is_tight_complete_and_splits_the_root_at_its_best_plane(case):
+    """Our binned-SAH builder (sah.py): every triangle in exactly one leaf, each box a parent stores the exact
+    union of its subtree's triangle boxes, children numbered after their parent (level by level), no leaf above
+    LEAF_MAX triangles short of the stack's depth, and the root split at the plane of lowest binned SAH cost,
+    found here by trying all 3 x 15 planes (float64; the builder sums costs in float64 from float32 areas, so
+    the two agree to 1e-6). Where all centroids coincide no plane splits, and the root is halved."""
+    from addon.kernels.geometry.bvh import STACK_SIZE
+    from addon.kernels.geometry.sah import BINS, LEAF_MAX
+
+    init_warp()
+    rng = np.random.default_rng(3)
+    if case == "random":
+        c = rng.random((3000, 3)) * [10, 4, 1]
+        size = rng.random((3000, 3)) * 0.2
+        lo, hi = (c - size).astype(np.float32), (c + size).astype(np.float32)
+    elif case == "grid":
+        g = np.stack(np.meshgrid(np.arange(30), np.arange(20), [0], indexing="ij"), -1).reshape(-1, 3)
+        lo, hi = g.astype(np.float32), (g + [1, 1, 0]).astype(np.float32)
+    else:
+        lo, hi = np.full((40, 3), -1, np.float32), np.ones((40, 3), np.float32)
+    tree = build_sah(lo, hi)
+    n = len(lo)
+    assert np.array_equal(np.sort(tree.leaf_triangles), np.arange(n))
+    covered = np.zeros(n, int)
+
+    def check(node: int, depth: int) -> np.ndarray:
+        """The triangles under inner node ``node``, its children checked on the way."""
+        found = []
+        for s in range(2):
+            child, count = tree.children[node, s], tree.children[node, 2 + s]
+            if child < 0:
+                first = -child - 1
+                assert count <= LEAF_MAX or depth + 1 >= STACK_SIZE - 1, (node, count)
+                covered[first:first + count] += 1
+                under = tree.leaf_triangles[first:first + count]
+            else:
+                assert child > node and count == 0
+                under = check(child, depth + 1)
+            assert np.array_equal(tree.nodes[node, :, 2 * s], lo[under].min(axis=0))
+            assert np.array_equal(tree.nodes[node, :, 2 * s + 1], hi[under].max(axis=0))
+            found.append(under)
+        return np.concatenate(found)
+
+    check(0, 0)
+    assert np.all(covered == 1), "a leaf slot covered twice or not at all"
+    child, count = tree.children[0, 0], tree.children[0, 2]
+    left = np.zeros(n, bool)
+    left[tree.leaf_triangles[-child - 1:-child - 1 + count] if child < 0 else check(child, 1)] = True
+    costs = binned_sah_costs(lo, hi, BINS)
+    if np.isinf(costs).all():
+        assert left.sum() == n // 2, left.sum()
+    else:
+        cost = sum(box_half_area(lo[side], hi[side]) * side.sum() for side in (left, ~left))
+        assert cost <= costs.min() * (1 + 1e-6), (cost, costs.min())
+    print(f"\nMEASURED own SAH tree, {case}: {n} triangles, {len(tree.nodes)} inner nodes, depth {tree.depth}; "
+          f"root split {left.sum()} | {n - left.sum()}")

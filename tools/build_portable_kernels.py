@@ -53,7 +53,7 @@ def main(argv=None) -> None:
     if not hasattr(bpy.types.Scene, "warptrace"):
         addon.register()
     from addon.kernels import portable
-    from addon.kernels.geometry import warp_bvh  # noqa: F401  (the set-up kernels, defined on import)
+    from addon.kernels.geometry import sah, warp_bvh  # noqa: F401  (the set-up kernels, defined on import)
     from addon.kernels.integrator.path import device_kernel
     from addon.kernels.runtime import init_warp
     from addon.kernels.scene import validate  # noqa: F401

@@ -41,7 +41,7 @@ def mesh_bvh(points: wp.array, indices: wp.array, options: BvhOptions, own_sah: 
     n = indices.shape[0] // 3
     leaf = options.leaf_size(n)
     if own_sah:
-        tree = build_sah(*(box.numpy() for box in triangle_bounds(points, indices)))
+        tree = build_sah(*triangle_bounds(points, indices))  # CPU meshes only (options.BvhOptions)
     elif options.build_in_halves and n > options.small_mesh_triangles and cpu_threads() > 1:
         try:
             return build_bvh_in_halves(points, indices.numpy().reshape(-1, 3), options.builder(n), leaf,
