@@ -16,7 +16,7 @@ from addon.kernels.geometry.device_geometry import Geometry
 from addon.kernels.geometry.sah import build_sah
 from addon.kernels.geometry.traversal import bvh_query
 from addon.kernels.geometry.upload import upload_triangle_bvh
-from addon.kernels.geometry.warp_bvh import build_bvh
+from addon.kernels.geometry.warp_bvh import build_bvh, triangle_bounds
 from addon.kernels.runtime import init_warp
 
 
@@ -47,9 +47,8 @@ def geometry(v: np.ndarray, t: np.ndarray, device: str, builder: str | None,
     indices = wp.array(t.reshape(-1), dtype=wp.int32, device=device)
     if builder == "halves":
         tree = build_bvh_in_halves(points, t, "sah", leaf_size, wide)
-    elif builder == "own_sah":  # our own (sah.py), for the CPU's mid-sized meshes
-        corners = v[t]
-        tree = build_sah(corners.min(axis=1), corners.max(axis=1))
+    elif builder == "own_sah":  # our own (sah.py), for the CPU's mid-sized meshes, on the boxes build.py gives it
+        tree = build_sah(*triangle_bounds(points, indices))
         tree = collapse(tree) if wide else tree
     else:
         tree = build_bvh(points, indices, builder, leaf_size)

@@ -9,8 +9,8 @@ order, each node's triangles a segment of one permutation, partitioned in place 
 their order); so inner nodes are numbered level by level, as bvh.FlatBvh lays them out.
 
 One CPU thread runs the whole build in one launch (a compiled loop, which releases the GIL while it runs, so the
-trees of several meshes build at once on the cores: geometry/upload.py). Costs are summed in float64, areas in
-float32, so that the tree does not depend on how the compiler orders the arithmetic.
+trees of several meshes build at once on the cores: geometry/upload.py). Areas are float32 and costs float64, as
+in the numpy builder it replaced, whose trees it gives to the bit (docs/decisions.md).
 """
 
 from __future__ import annotations
