@@ -9,7 +9,7 @@ objects can be compiled once, by ``tools/build_portable_kernels.py``, and shippe
 (``key``: Warp's ``get_cpu_kernel_cache_key`` of the generic target: Warp's version, the OS, the architecture
 and its LLVM), one folder per module as in Warp's kernel cache.
 
-- The set-up kernels (BVH layout, triangle boxes, scene validation) are always portable
+- The set-up kernels (our SAH builder, BVH layout, triangle boxes, scene validation) are always portable
   (:func:`portable_kernel`): they run briefly, once per render.
 - The integrator has both builds (``integrator.path.trace_kernel(..., portable=...)``), each with LLVM's
   inlining threshold raised (:func:`integrator_flags`), which makes the portable one about as fast as the native
