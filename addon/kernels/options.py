@@ -44,8 +44,8 @@ class BvhOptions:
     """Meshes of more than the first and at most the second count of triangles get our own binned-SAH tree
     (geometry/sah.py) instead of Warp's (an empty range: never)."""
     own_sah_budget: int = 0
-    """Triangles in all that one render's meshes may spend on our own SAH trees, which build much slower than
-    Warp's (docs/decisions.md; geometry/build.own_sah_choice: the flattened mesh first, then the instanced
+    """Triangles in all that one render's meshes may spend on our own SAH trees, which build slower than Warp's
+    (docs/decisions.md; geometry/build.own_sah_choice: the flattened mesh first, then the instanced
     meshes, the most instanced first, each in ``own_sah_triangles``' range taking its turn while the total stays
     within this; the rest get Warp's tree). 0: no limit."""
     build_in_halves: bool = False
